@@ -5,6 +5,23 @@ recorder. It depends on numpy only (lxml for the XML helpers, matplotlib optiona
 """
 
 from .arrays import as_matrix, as_vector, broadcast_vector, check_nonnegative
+from .conversions import (
+    matrix_to_pose,
+    matrix_to_quat,
+    matrix_to_rpy,
+    pose_to_matrix,
+    quat_conjugate,
+    quat_multiply,
+    quat_normalize,
+    quat_slerp,
+    quat_to_matrix,
+    quat_wxyz_to_xyzw,
+    quat_xyzw_to_wxyz,
+    rpy_to_matrix,
+    skew,
+    so3_exp,
+    so3_log,
+)
 from .errors import (
     DuplicateNameError,
     InvalidValueError,
@@ -21,6 +38,7 @@ from .errors import (
     UnknownTaskError,
     close_matches,
 )
+from .telemetry import Recorder, RunData
 
 __all__ = [
     "DuplicateNameError",
@@ -28,6 +46,8 @@ __all__ = [
     "ModelError",
     "OcraError",
     "ProtocolError",
+    "Recorder",
+    "RunData",
     "ShapeError",
     "SolverError",
     "TaskSetError",
@@ -41,4 +61,19 @@ __all__ = [
     "broadcast_vector",
     "check_nonnegative",
     "close_matches",
+    "matrix_to_pose",
+    "matrix_to_quat",
+    "matrix_to_rpy",
+    "pose_to_matrix",
+    "quat_conjugate",
+    "quat_multiply",
+    "quat_normalize",
+    "quat_slerp",
+    "quat_to_matrix",
+    "quat_wxyz_to_xyzw",
+    "quat_xyzw_to_wxyz",
+    "rpy_to_matrix",
+    "skew",
+    "so3_exp",
+    "so3_log",
 ]

@@ -7,6 +7,8 @@ names the argument, the shape that came and the shape that was expected.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 
@@ -19,14 +21,18 @@ def as_vector(
     value: npt.ArrayLike, size: int | None, name: str, *, finite: bool = True
 ) -> np.ndarray:
     """Return ``value`` as a 1-D float array of length ``size`` (any length if ``None``)."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ShapeError(f"{name}: expected a vector of {size} numbers, got {value!r}") from exc
+    if type(value) is np.ndarray and value.dtype == np.float64:
+        arr = value  # fast path for the control loop: no conversion
+    else:
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ShapeError(f"{name}: expected a vector of {size} numbers, got {value!r}") from exc
     if arr.ndim != 1 or (size is not None and arr.shape[0] != size):
         want = f"({size},)" if size is not None else "a 1-D vector"
         raise ShapeError(f"{name}: expected shape {want}, got shape {arr.shape}")
-    if finite and not np.all(np.isfinite(arr)):
+    # one reduction decides the common case; an overflowing sum falls through to the exact test
+    if finite and not math.isfinite(arr.sum()) and not np.all(np.isfinite(arr)):
         bad = np.flatnonzero(~np.isfinite(arr))[:5].tolist()
         raise InvalidValueError(f"{name}: expected finite values, got NaN/inf at indices {bad}")
     return arr

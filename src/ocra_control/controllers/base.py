@@ -1,0 +1,463 @@
+"""Machinery shared by the weighted and hierarchical controllers.
+
+A controller owns tasks (contacts are tasks too), a formulation (full or reduced), the limit
+constraints and a QP solver. Every cycle::
+
+    model.update(q, v)
+    result = controller.compute()
+
+:meth:`WholeBodyController.compute` updates the active tasks (their rows live in stacked
+arrays, see :class:`~ocra_control.controllers.stack.RowStack`), lets the subclass assemble and
+solve its QP(s), and checks the outcome. It never returns NaN or torques outside the limits:
+when a QP fails it returns :meth:`WholeBodyController.fallback_torque` and flags the result.
+
+Hard constraints (in every QP the controller solves):
+
+* equations of motion (full formulation: equality rows; reduced: eliminated),
+* the no-motion rows of hard contacts (equalities),
+* friction pyramids and normal-force bounds of active contacts,
+* torque limits, joint position limits and joint velocity limits (each can be switched off).
+
+Inactive contacts have no force unknowns at all, so their force is exactly zero.
+
+Regularisation: ``0.5 (w_dv |dv|^2 + w_tau |tau|^2 + w_f |f|^2)``, by default
+``w_dv = 1e-6``, ``w_tau = 1e-6``, ``w_f = 1e-5``; it makes the QP strictly convex and shares
+the load between contact points.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+import time
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import numpy as np
+
+from ocra_optim.assembly import QPAssembler
+from ocra_utils import (
+    DuplicateNameError,
+    InvalidValueError,
+    ModelError,
+    UnknownTaskError,
+)
+
+from ..constraints.limits import JointLimits, JointVelocityLimits, TorqueLimits, combine_bounds
+from ..contacts.base import Contact
+from ..formulation import Formulation, FormulationMaps
+from ..model import RobotModel
+from ..tasks.base import MotionTask, Task
+from ..tasks.force import ContactForceTask
+from .result import ControllerResult, ControllerStatus
+from .stack import RowStack
+
+__all__ = ["WholeBodyController"]
+
+_DEFAULT_REG = {"dv": 1e-6, "tau": 1e-6, "f": 1e-5}
+
+
+def _get_solver(name: str, options: Mapping[str, Any] | None) -> Any:
+    from ocra_optim import get_solver
+
+    return get_solver(name, **dict(options or {}))
+
+
+class WholeBodyController(abc.ABC):
+    """Base of :class:`WocraController` and the hierarchical controllers.
+
+    Args:
+        model: the robot model (``model.update(q, v)`` is called by the user every cycle).
+        solver: QP backend name (``"quadprog"``, ``"proxsuite"``, ``"daqp"``, any qpsolvers
+            backend), see :func:`ocra_optim.get_solver`.
+        formulation: ``"full"`` (``x = [dv, tau, f]``) or ``"reduced"`` (``x = [tau, f]``).
+        dt: control period [s] (velocity-limit horizon, force-task integrals).
+        torque_limits, joint_limits, velocity_limits: switch the limit constraints.
+        joint_limit_horizon: the horizon ``h`` of the position-limit bound [s].
+        regularization: overrides of ``{"dv": ..., "tau": ..., "f": ...}``.
+        solver_options: keyword options passed to the solver adapter.
+    """
+
+    def __init__(
+        self,
+        model: RobotModel,
+        *,
+        solver: str = "quadprog",
+        formulation: str | Formulation = "reduced",
+        dt: float = 1e-3,
+        torque_limits: bool = True,
+        joint_limits: bool = True,
+        velocity_limits: bool = True,
+        joint_limit_horizon: float = 0.1,
+        regularization: Mapping[str, float] | None = None,
+        solver_options: Mapping[str, Any] | None = None,
+    ) -> None:
+        if not isinstance(model, RobotModel):
+            raise ModelError(f"expected a RobotModel, got {type(model).__name__}")
+        if not (math.isfinite(dt) and dt > 0):
+            raise InvalidValueError(f"dt: expected a control period > 0 [s], got {dt}")
+        self.model = model
+        self.dt = float(dt)
+        self._formulation = Formulation.parse(formulation)
+        self.torque_limits = TorqueLimits(enabled=torque_limits)
+        self.joint_limits = JointLimits(enabled=joint_limits, horizon=joint_limit_horizon)
+        self.velocity_limits = JointVelocityLimits(enabled=velocity_limits)
+        self.regularization = dict(_DEFAULT_REG)
+        for key, value in (regularization or {}).items():
+            if key not in _DEFAULT_REG:
+                raise InvalidValueError(
+                    f"regularization: unknown key {key!r}; expected one of {sorted(_DEFAULT_REG)}"
+                )
+            if not (math.isfinite(value) and value >= 0):
+                raise InvalidValueError(f"regularization[{key!r}]: expected >= 0, got {value}")
+            self.regularization[key] = float(value)
+        self._solver_options = dict(solver_options or {})
+        self.solver_name = solver
+        self.solver = _get_solver(solver, self._solver_options)
+        self._tasks: dict[str, Task] = {}
+        self._dirty = True
+        self._last_tau: np.ndarray | None = None
+        self.last_result: ControllerResult | None = None
+        self.model.need_minv = self._formulation is Formulation.REDUCED
+
+    # ================================================================== configuration
+    @property
+    def formulation(self) -> Formulation:
+        """``Formulation.FULL`` or ``Formulation.REDUCED``; settable by name."""
+        return self._formulation
+
+    @formulation.setter
+    def formulation(self, value: str | Formulation) -> None:
+        self._formulation = Formulation.parse(value)
+        self.model.need_minv = self._formulation is Formulation.REDUCED
+        self._dirty = True
+
+    def set_solver(self, name: str, **options: Any) -> None:
+        """Switch the QP backend by name (options as for :func:`ocra_optim.get_solver`)."""
+        self.solver = _get_solver(name, options)
+        self.solver_name = name
+        self._solver_options = dict(options)
+        self._solvers_changed()
+
+    def _solvers_changed(self) -> None:  # noqa: B027 - an optional hook
+        """Hook for subclasses that hold several solver instances."""
+
+    # ================================================================== tasks
+    def add_task(self, task: Task) -> Task:
+        """Add a task (or a contact); it is bound to the model now, so bad names raise here."""
+        if not isinstance(task, Task):
+            raise InvalidValueError(f"add_task: expected a Task, got {type(task).__name__}")
+        if task.name in self._tasks:
+            raise DuplicateNameError(f"a task named {task.name!r} already exists")
+        if isinstance(task, ContactForceTask) and task.contact.name not in self._tasks:
+            raise UnknownTaskError(
+                task.contact.name, self._tasks, f"(the contact of force task {task.name!r})"
+            )
+        task.bind(self.model)
+        self._tasks[task.name] = task
+        task.add_listener(self._on_task_change)
+        self._dirty = True
+        return task
+
+    def add_tasks(self, tasks: Iterable[Task]) -> list[Task]:
+        """Add several tasks atomically: if one fails, none is added."""
+        tasks = list(tasks)
+        names = [t.name for t in tasks]
+        for n in names:
+            if names.count(n) > 1:
+                raise DuplicateNameError(f"two tasks named {n!r} in the same batch")
+        added: list[Task] = []
+        try:
+            for t in tasks:
+                added.append(self.add_task(t))
+        except Exception:
+            for t in added:
+                self.remove_task(t.name)
+            raise
+        return added
+
+    def remove_task(self, name: str) -> Task:
+        """Remove a task by name and return it (a contact takes its force tasks with it)."""
+        task = self.get_task(name)
+        if isinstance(task, Contact):
+            for other in list(self._tasks.values()):
+                if isinstance(other, ContactForceTask) and other.contact is task:
+                    self.remove_task(other.name)
+        del self._tasks[name]
+        task.remove_listener(self._on_task_change)
+        self._dirty = True
+        return task
+
+    def get_task(self, name: str) -> Task:
+        """The task called ``name``; unknown names raise :class:`UnknownTaskError`."""
+        try:
+            return self._tasks[name]
+        except KeyError:
+            raise UnknownTaskError(name, self._tasks, "in this controller") from None
+
+    def has_task(self, name: str) -> bool:
+        """Whether a task called ``name`` exists."""
+        return name in self._tasks
+
+    @property
+    def tasks(self) -> dict[str, Task]:
+        """The tasks by name (a copy of the mapping)."""
+        return dict(self._tasks)
+
+    @property
+    def task_names(self) -> list[str]:
+        """Task names in insertion order."""
+        return list(self._tasks)
+
+    def contacts(self) -> list[Contact]:
+        """All contacts, active or not."""
+        return [t for t in self._tasks.values() if isinstance(t, Contact)]
+
+    def activate(self, name: str) -> None:
+        """Activate a task by name."""
+        self.get_task(name).activate()
+
+    def deactivate(self, name: str) -> None:
+        """Deactivate a task by name."""
+        self.get_task(name).deactivate()
+
+    def _on_task_change(self, task: Task, what: str) -> None:
+        if what != "weight":
+            self._dirty = True
+
+    # ================================================================== layout
+    def _rebuild(self) -> None:
+        """Lay out the unknowns and the row stacks for the current set of active tasks."""
+        model = self.model
+        active = [t for t in self._tasks.values() if t.active]
+        self._contacts = [t for t in active if isinstance(t, Contact)]
+        self._n_contacts_total = len(self.contacts())
+        nf = sum(c.n_forces for c in self._contacts)
+        nfr = sum(c.n_friction_rows for c in self._contacts)
+        self._Jc = np.zeros((nf, model.nv))
+        self._F = np.zeros((nfr, nf))
+        self._F_lo = np.zeros(nfr)
+        self._F_hi = np.zeros(nfr)
+        self._force_slices: dict[str, slice] = {}
+        i = j = 0
+        for c in self._contacts:
+            k, m = c.n_forces, c.n_friction_rows
+            c.attach_forces(self._Jc[i : i + k], self._F[j : j + m, i : i + k],
+                            self._F_lo[j : j + m], self._F_hi[j : j + m])
+            self._force_slices[c.name] = slice(i, i + k)
+            i += k
+            j += m
+        self.maps = FormulationMaps(self._formulation, model, nf)
+        for t in active:
+            if isinstance(t, ContactForceTask):
+                t.set_layout(self._force_slices[t.contact.name], nf)
+        # contacts with a hard no-motion go to the equality stack, the rest are costs
+        self._hard_contacts = [c for c in self._contacts if c.no_motion and c.hard]
+        self._hard = RowStack(self._hard_contacts, model.nv)
+        self._loose_contacts = [c for c in self._contacts if not c.no_motion]
+        for c in self._loose_contacts:  # rows computed but never used
+            c.attach(np.zeros((c.dim, model.nv)), np.zeros(c.dim), np.zeros(c.dim))
+        self._cost_tasks = [
+            t for t in active
+            if not (isinstance(t, Contact) and (t.hard or not t.no_motion))
+        ]
+        self._updated_tasks = active
+        self._layout_stacks(self._cost_tasks)
+        self._dirty = False
+
+    def _stacks_for(self, tasks: list[Task]) -> tuple[RowStack, RowStack, RowStack]:
+        """Motion (dv), torque and force row stacks of ``tasks``."""
+        model = self.model
+        motion = [t for t in tasks if t.block == "dv"]
+        torque = [t for t in tasks if t.block == "tau"]
+        force = [t for t in tasks if t.block == "f"]
+        return (
+            RowStack(motion, model.nv),
+            RowStack(torque, model.na),
+            RowStack(force, self.maps.nf),
+        )
+
+    @abc.abstractmethod
+    def _layout_stacks(self, cost_tasks: list[Task]) -> None:
+        """Subclasses group the cost tasks into the row stacks their QPs need."""
+
+    # ================================================================== assembly helpers
+    def new_assembler(self) -> QPAssembler:
+        """An assembler sized for the current layout."""
+        return QPAssembler(self.maps.n)
+
+    def _joint_bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Acceleration bounds of the actuated joints from the enabled limits, or None."""
+        model = self.model
+        lows, highs = [], []
+        if self.joint_limits.enabled:
+            lo, hi = self.joint_limits.bounds(
+                model.joint_positions(), model.joint_velocities(), model.q_min, model.q_max
+            )
+            lows.append(lo)
+            highs.append(hi)
+        if self.velocity_limits.enabled:
+            lo, hi = self.velocity_limits.bounds(model.joint_velocities(), model.v_max, self.dt)
+            lows.append(lo)
+            highs.append(hi)
+        if not lows:
+            return None
+        return combine_bounds(lows, highs)
+
+    def assemble_constraints(self, asm: QPAssembler) -> None:
+        """Add every hard constraint of the current cycle to ``asm`` (after ``begin``)."""
+        maps, model = self.maps, self.model
+        maps.add_dynamics(asm, model, self._Jc)
+        if self._hard.size:
+            asm.add_equality(maps.dv, self._hard.A, self._hard.r)
+        if self._F.shape[0]:
+            asm.add_inequality(maps.f, self._F, self._F_lo, self._F_hi)
+        if self.torque_limits.enabled and np.any(np.isfinite(model.tau_max)):
+            lo, hi = self.torque_limits.bounds(model.tau_max)
+            asm.add_bounds(maps.tau, lo, hi)
+        bounds = self._joint_bounds()
+        if bounds is not None:
+            nb = model.base_dofs
+            asm.add_bounds(maps.dv, bounds[0], bounds[1], indices=slice(nb, model.nv))
+
+    def assemble_costs(
+        self, asm: QPAssembler, stacks: tuple[RowStack, RowStack, RowStack],
+        regularize: bool = True,
+    ) -> None:
+        """Add the least-squares terms of ``stacks`` (and the regularisation) to ``asm``."""
+        maps = self.maps
+        reg = self.regularization
+        motion, torque, force = stacks
+        if motion.size or regularize:
+            H, g = motion.normal_equations(reg["dv"] if regularize else 0.0)
+            asm.add_cost(maps.dv, H, g)
+        if torque.size:
+            asm.add_least_squares(maps.tau, torque.A, torque.r, torque.w)
+        if regularize and reg["tau"]:
+            asm.add_diagonal_cost(maps.tau, reg["tau"])
+        if force.size:
+            asm.add_least_squares(maps.f, force.A, force.r, force.w)
+        if regularize and maps.nf and reg["f"]:
+            asm.add_diagonal_cost(maps.f, reg["f"])
+
+    def constraint_rows(self) -> tuple[int, int]:
+        """Equality and inequality rows a QP of the current layout needs (capacity hint)."""
+        eq = self.maps.dynamics_rows + self._hard.size
+        ineq = self._F.shape[0]
+        if self._formulation is Formulation.REDUCED:
+            ineq += self.model.na
+        return eq, ineq
+
+    # ================================================================== the cycle
+    def compute(self) -> ControllerResult:
+        """One control cycle at the model's current state (call ``model.update`` first)."""
+        t_start = time.perf_counter()
+        model = self.model
+        if not model.updated:
+            raise ModelError("call model.update(q, v) before controller.compute()")
+        if self._dirty:
+            self._rebuild()
+        for t in self._updated_tasks:
+            t.update()
+        self.maps.update(model, self._Jc)
+        t_tasks = time.perf_counter()
+        try:
+            x, info = self._solve()
+        except Exception as exc:  # a solver/backend fault must not stop the control loop
+            x, info = None, {"message": f"{type(exc).__name__}: {exc}"}
+        t_end = time.perf_counter()
+        timings = {
+            "model": model.update_time,
+            "tasks": t_tasks - t_start,
+            "assembly": info.get("assembly", 0.0),
+            "solve": info.get("solve", 0.0),
+        }
+        timings.update(info.get("timings", {}))
+        if x is None or not np.all(np.isfinite(x)):
+            result = self._fallback(str(info.get("message", "QP failed")))
+        else:
+            result = self._result_from(x, info)
+        timings["total"] = time.perf_counter() - t_start
+        result.timings = timings
+        result.timings.setdefault("extract", time.perf_counter() - t_end)
+        self.last_result = result
+        return result
+
+    @abc.abstractmethod
+    def _solve(self) -> tuple[np.ndarray | None, dict[str, Any]]:
+        """Assemble and solve; return the solution ``x`` (or None) and an info dict with
+        ``assembly``/``solve`` seconds, ``iterations``, ``primal_residual``, ``message``."""
+
+    def _result_from(self, x: np.ndarray, info: dict[str, Any]) -> ControllerResult:
+        model = self.model
+        dv, tau, f = self.maps.split(x)
+        tau_max = model.tau_max
+        if self.torque_limits.enabled:
+            over = np.abs(tau) - tau_max
+            if np.any(over > 1e-6 * np.maximum(1.0, tau_max)):
+                return self._fallback(
+                    f"QP torques exceed the limits by up to {float(np.max(over)):.3g} Nm"
+                )
+            tau = np.clip(tau, -tau_max, tau_max)  # a copy
+        else:
+            tau = tau.copy()
+        forces: dict[str, np.ndarray] = {}
+        for c in self._contacts:
+            c.force = f[self._force_slices[c.name]].copy()
+            forces[c.name] = c.force.reshape(-1, 3)
+        if len(forces) != self._n_contacts_total:
+            for c in self.contacts():
+                if not c.active:
+                    c.force = np.zeros(c.n_forces)
+                    forces[c.name] = c.force.reshape(-1, 3)
+        self._last_tau = tau
+        return ControllerResult(
+            tau=tau,
+            dv=np.array(dv, copy=True),
+            contact_forces=forces,
+            status=ControllerStatus.OK,
+            iterations=int(info.get("iterations", -1)),
+            primal_residual=float(info.get("primal_residual", float("nan"))),
+            level_residuals=list(info.get("level_residuals", [])),
+            eom_terms=(model.M.copy(), model.h.copy(), self._Jc.copy(), f.copy(), model.base_dofs),
+        )
+
+    def fallback_torque(self) -> np.ndarray:
+        """The torque sent when a QP fails: the last solved torque, or else gravity
+        compensation of the actuated joints (``S g(q)``), clipped to the torque limits.
+
+        Holding the last torque for a failed cycle is what a real-time loop needs (no jump);
+        the gravity torque is the best model-based guess before any success.
+        """
+        model = self.model
+        if self._last_tau is not None:
+            tau = self._last_tau.copy()
+        else:
+            tau = model.actuated(model.gravity()).copy()
+        tau[~np.isfinite(tau)] = 0.0
+        return np.clip(tau, -model.tau_max, model.tau_max)
+
+    def _fallback(self, message: str) -> ControllerResult:
+        self._reset_solvers()
+        forces = {c.name: np.zeros((c.n_points, 3)) for c in self.contacts()}
+        return ControllerResult(
+            tau=self.fallback_torque(),
+            dv=np.zeros(self.model.nv),
+            contact_forces=forces,
+            status=ControllerStatus.FALLBACK,
+            message=message,
+        )
+
+    def _reset_solvers(self) -> None:
+        self.solver.reset()
+
+    def describe_tasks(self) -> list[dict[str, object]]:
+        """One plain description per task (see :meth:`Task.describe`)."""
+        return [t.describe() for t in self._tasks.values()]
+
+    def task_errors(self) -> dict[str, np.ndarray]:
+        """The error of every active motion task at the last update, by name."""
+        return {
+            n: t.error for n, t in self._tasks.items()
+            if isinstance(t, MotionTask) and t.active
+        }

@@ -1,0 +1,60 @@
+"""WOCRA: the weighted whole-body controller (one QP per cycle).
+
+.. math::
+
+    \\min_x \\sum_i \\tfrac12 \\| A_i x_{B_i} - r_i \\|^2_{W_i}
+          + \\tfrac12 (w_{dv} |dv|^2 + w_\\tau |\\tau|^2 + w_f |f|^2)
+
+subject to the hard constraints of :mod:`ocra_control.controllers.base` (dynamics, hard
+contacts, friction, torque/position/velocity limits). Priorities are soft: the relative
+weights of the tasks decide; the tasks' levels are ignored.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from ..tasks.base import Task
+from .base import WholeBodyController
+
+__all__ = ["WocraController"]
+
+
+class WocraController(WholeBodyController):
+    """Weighted controller: all active tasks in one QP, traded off by their weights.
+
+    Example::
+
+        ctrl = WocraController(model, solver="quadprog", formulation="reduced")
+        ctrl.add_task(CoMTask("com", kp=50))
+        model.update(q, v)
+        result = ctrl.compute()   # result.tau, result.dv, result.contact_forces
+    """
+
+    def _layout_stacks(self, cost_tasks: list[Task]) -> None:
+        self._stacks = self._stacks_for(cost_tasks)
+        self._asm = self.new_assembler()
+
+    def _solve(self) -> tuple[np.ndarray | None, dict[str, Any]]:
+        t0 = time.perf_counter()
+        asm = self._asm
+        asm.begin(*self.constraint_rows())
+        self.assemble_constraints(asm)
+        self.assemble_costs(asm, self._stacks)
+        problem = asm.problem()
+        t1 = time.perf_counter()
+        sol = self.solver.solve(problem)
+        info: dict[str, Any] = {
+            "assembly": t1 - t0,
+            "solve": time.perf_counter() - t1,
+            "iterations": sol.iterations,
+            "primal_residual": sol.primal_residual,
+            "message": sol.message or sol.status.value,
+        }
+        if not sol.ok:
+            return None, info
+        self.problem = problem
+        return sol.x, info

@@ -1,0 +1,388 @@
+"""The Pinocchio-backed robot model: one kinematics/dynamics pass per control cycle.
+
+Conventions (see ``docs/conventions.md``):
+
+* ``q = [p, quat(x, y, z, w), joints]`` and ``v = [v_base, omega_base, joint rates]`` with the
+  base twist in the base (LOCAL) frame, for a floating base; ``q = joints`` for a fixed base.
+* Equations of motion ``M(q) dv + h(q, v) = S^T tau + sum_c J_c^T f_c``; ``S`` selects the
+  actuated joints (the last ``na`` velocity coordinates).
+* Frame Jacobians and drifts are LOCAL_WORLD_ALIGNED: rows ``[linear (3); angular (3)]`` of
+  the frame origin's velocity expressed in world axes. The drift ``Jdot v`` is the frame's
+  *classical* acceleration at ``dv = 0`` (so that ``a = J dv + Jdot v`` is the time derivative
+  of the world-frame linear velocity of the frame origin, and of the angular velocity).
+
+:meth:`RobotModel.update` does all the per-cycle work once: mass matrix (symmetrised),
+nonlinear effects ``h``, joint Jacobians, centre of mass with its Jacobian and drift, and the
+placement, Jacobian, velocity and drift of every frame a task asked to track. Accessors then
+only read cached arrays.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from ocra_utils import (
+    InvalidValueError,
+    ModelError,
+    UnknownFrameError,
+    UnknownJointError,
+    as_vector,
+)
+
+__all__ = ["RobotModel"]
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class _FrameCache:
+    """Per-cycle quantities of one tracked frame (arrays reused every cycle)."""
+
+    __slots__ = ("J", "R", "drift", "fid", "name", "p", "placement", "velocity")
+
+    def __init__(self, name: str, fid: int, nv: int) -> None:
+        self.name = name
+        self.fid = fid
+        self.J = np.zeros((6, nv))
+        self.velocity = np.zeros(6)
+        self.drift = np.zeros(6)
+        self.placement = pin.SE3.Identity()
+        self.R = np.eye(3)
+        self.p = np.zeros(3)
+
+
+class RobotModel:
+    """A robot's kinematics and dynamics, updated once per control cycle.
+
+    Args:
+        model: a Pinocchio model. Floating-base robots must have a free-flyer root joint.
+        name: a name for messages and logs.
+        torque_limits: per-joint overrides ``{joint name: tau_max [Nm]}`` (symmetric limits).
+        velocity_limits: per-joint overrides ``{joint name: v_max [rad/s or m/s]}``.
+        position_limits: per-joint overrides ``{joint name: (q_min, q_max)}``.
+        home: an optional home configuration (size ``nq``).
+
+    Every actuated joint must have one velocity coordinate (revolute, prismatic...).
+    Limits read from the model that are not positive and finite are replaced by ``inf``.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        *,
+        name: str | None = None,
+        torque_limits: Mapping[str, float] | None = None,
+        velocity_limits: Mapping[str, float] | None = None,
+        position_limits: Mapping[str, tuple[float, float]] | None = None,
+        home: npt.ArrayLike | None = None,
+    ) -> None:
+        if not isinstance(model, pin.Model):
+            raise ModelError(f"expected a pinocchio.Model, got {type(model).__name__}")
+        self.model = model
+        self.data = model.createData()
+        self.name = name or model.name or "robot"
+        self.floating_base = (
+            model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer"
+        )
+        self.nq = model.nq
+        self.nv = model.nv
+        first = 2 if self.floating_base else 1
+        self._base_dofs = 6 if self.floating_base else 0
+        self.na = self.nv - self._base_dofs
+
+        names, q_idx, v_idx = [], [], []
+        for jid in range(first, model.njoints):
+            joint = model.joints[jid]
+            if joint.nv != 1:
+                raise ModelError(
+                    f"joint {model.names[jid]!r} has {joint.nv} velocity coordinates; "
+                    "expected 1 (revolute/prismatic) for every actuated joint"
+                )
+            names.append(model.names[jid])
+            q_idx.append(joint.idx_q if joint.nq == 1 else -1)
+            v_idx.append(joint.idx_v)
+        self.joint_names: tuple[str, ...] = tuple(names)
+        self._joint_index = {n: i for i, n in enumerate(names)}
+        self._q_idx = np.array(q_idx, dtype=int)
+        self._v_idx = np.array(v_idx, dtype=int)
+        if np.any(self._v_idx != np.arange(self._base_dofs, self.nv)):
+            raise ModelError("expected actuated joints to occupy the last na velocity coordinates")
+        first_q = self.nq - self.na
+        self._q_slice = (
+            slice(first_q, self.nq)
+            if np.array_equal(self._q_idx, np.arange(first_q, self.nq)) else None
+        )
+
+        def clean(values: np.ndarray) -> np.ndarray:
+            out = np.array(values, dtype=float)
+            out[~np.isfinite(out) | (out <= 0)] = np.inf
+            return out
+
+        self.tau_max = clean(model.effortLimit[self._v_idx])
+        self.v_max = clean(model.velocityLimit[self._v_idx])
+        self.q_min = np.full(self.na, -np.inf)
+        self.q_max = np.full(self.na, np.inf)
+        has_q = self._q_idx >= 0
+        self.q_min[has_q] = model.lowerPositionLimit[self._q_idx[has_q]]
+        self.q_max[has_q] = model.upperPositionLimit[self._q_idx[has_q]]
+        bad = ~(self.q_min < self.q_max)
+        self.q_min[bad], self.q_max[bad] = -np.inf, np.inf
+        for joint, value in (torque_limits or {}).items():
+            self.set_torque_limit(joint, value)
+        for joint, value in (velocity_limits or {}).items():
+            self.set_velocity_limit(joint, value)
+        for joint, (lo, hi) in (position_limits or {}).items():
+            self.set_position_limits(joint, lo, hi)
+
+        self.home = (
+            pin.neutral(model) if home is None else as_vector(home, self.nq, "home").copy()
+        )
+        self.frame_names: tuple[str, ...] = tuple(f.name for f in model.frames)
+        self._frames: dict[str, _FrameCache] = {}
+        self._frame_list: list[_FrameCache] = []
+
+        nv = self.nv
+        self.q = pin.neutral(model)
+        self.v = np.zeros(nv)
+        self._zero_a = np.zeros(nv)
+        self.M = np.zeros((nv, nv))
+        self.h = np.zeros(nv)
+        self.com = np.zeros(3)
+        self.com_velocity = np.zeros(3)
+        self.com_drift = np.zeros(3)
+        self.Jcom = np.zeros((3, nv))
+        self.need_minv = False
+        self._minv_valid = False
+        self.Minv = np.zeros((nv, nv))
+        # Pinocchio fills only the upper triangle of M and Minv: flat indices to mirror it
+        il = np.tril_indices(nv, -1)
+        self._lower_flat = np.ravel_multi_index(il, (nv, nv))
+        self._upper_flat = np.ravel_multi_index((il[1], il[0]), (nv, nv))
+        self._gravity: np.ndarray | None = None
+        self.mass = float(sum(inertia.mass for inertia in model.inertias))
+        self.update_time = 0.0
+        self.updated = False
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | Path,
+        *,
+        floating_base: bool = True,
+        package_dirs: Sequence[str] | None = None,
+        **kwargs: object,
+    ) -> RobotModel:
+        """Build from a URDF file; ``floating_base`` adds a free-flyer root joint."""
+        path = Path(path)
+        if not path.is_file():
+            raise ModelError(f"URDF file {str(path)!r} does not exist")
+        try:
+            if floating_base:
+                model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+            else:
+                model = pin.buildModelFromUrdf(str(path))
+        except Exception as exc:  # pinocchio raises plain RuntimeError/ValueError
+            raise ModelError(f"could not load URDF {str(path)!r}: {exc}") from exc
+        return cls(model, **kwargs)  # type: ignore[arg-type]
+
+    # ------------------------------------------------------------------ names and limits
+    def joint_index(self, joint: str) -> int:
+        """Index of an actuated joint in ``tau`` (0..na-1); its velocity index is this + nb."""
+        try:
+            return self._joint_index[joint]
+        except KeyError:
+            raise UnknownJointError(joint, self.joint_names, f"in robot {self.name!r}") from None
+
+    @property
+    def base_dofs(self) -> int:
+        """6 for a floating base, 0 for a fixed base."""
+        return self._base_dofs
+
+    def frame_id(self, frame: str) -> int:
+        """Pinocchio id of a frame; unknown names raise :class:`UnknownFrameError`."""
+        if not isinstance(frame, str) or not self.model.existFrame(frame):
+            raise UnknownFrameError(str(frame), self.frame_names, f"in robot {self.name!r}")
+        return self.model.getFrameId(frame)
+
+    def set_torque_limit(self, joint: str, tau_max: float) -> None:
+        """Symmetric torque limit ``|tau| <= tau_max`` [Nm] for one joint."""
+        if not tau_max > 0:
+            raise InvalidValueError(f"torque limit of {joint!r}: expected > 0, got {tau_max}")
+        self.tau_max[self.joint_index(joint)] = float(tau_max)
+
+    def set_velocity_limit(self, joint: str, v_max: float) -> None:
+        """Symmetric velocity limit ``|v| <= v_max`` for one joint."""
+        if not v_max > 0:
+            raise InvalidValueError(f"velocity limit of {joint!r}: expected > 0, got {v_max}")
+        self.v_max[self.joint_index(joint)] = float(v_max)
+
+    def set_position_limits(self, joint: str, q_min: float, q_max: float) -> None:
+        """Position range ``q_min <= q <= q_max`` of one joint."""
+        if not q_min < q_max:
+            raise InvalidValueError(
+                f"position limits of {joint!r}: expected q_min < q_max, got {q_min}, {q_max}"
+            )
+        i = self.joint_index(joint)
+        self.q_min[i], self.q_max[i] = float(q_min), float(q_max)
+
+    # ------------------------------------------------------------------ per-cycle update
+    def track_frame(self, frame: str) -> _FrameCache:
+        """Ask :meth:`update` to compute this frame's quantities every cycle; returns its cache."""
+        cache = self._frames.get(frame)
+        if cache is None:
+            cache = _FrameCache(frame, self.frame_id(frame), self.nv)
+            self._frames[frame] = cache
+            self._frame_list.append(cache)
+            if self.updated:
+                self._update_frame(cache)
+        return cache
+
+    def check_state(self, q: npt.ArrayLike, v: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """Validate a state: shapes ``(nq,)``, ``(nv,)``, finite, unit base quaternion."""
+        q = as_vector(q, self.nq, "q")
+        v = as_vector(v, self.nv, "v")
+        if self.floating_base:
+            x, y, z, w = q[3:7].tolist()
+            nrm = math.sqrt(x * x + y * y + z * z + w * w)
+            if not 0.9 < nrm < 1.1:
+                raise InvalidValueError(
+                    f"q[3:7]: expected a unit base quaternion (x, y, z, w), got norm {nrm:.3g}"
+                )
+        return q, v
+
+    def update(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
+        """Compute every per-cycle quantity at the state ``(q, v)``.
+
+        Raises :class:`~ocra_utils.ShapeError` / :class:`~ocra_utils.InvalidValueError` on a
+        wrong shape, NaN or a non-unit base quaternion; the previous state is then kept.
+        """
+        t0 = time.perf_counter()
+        q, v = self.check_state(q, v)
+        model, data = self.model, self.data
+        self.q[:] = q
+        self.v[:] = v
+        if self.floating_base:
+            quat = self.q[3:7]
+            quat /= math.sqrt(float(quat @ quat))
+        q = self.q
+        pin.computeAllTerms(model, data, q, v)  # FK(pos, vel), crba, nle, J, com, vcom, Jcom
+        self.M[:] = data.M
+        self._symmetrize(self.M)
+        self.h[:] = data.nle
+        self.com[:] = data.com[0]
+        self.com_velocity[:] = data.vcom[0]
+        self.Jcom[:] = data.Jcom
+        # second-order kinematics at dv = 0 gives the drifts Jdot v
+        pin.forwardKinematics(model, data, q, v, self._zero_a)
+        pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
+        self.com_drift[:] = data.acom[0]
+        for cache in self._frame_list:
+            self._update_frame(cache)
+        self._minv_valid = False
+        if self.need_minv:
+            self.mass_matrix_inverse()
+        self._gravity = None
+        self.updated = True
+        self.update_time = time.perf_counter() - t0
+
+    def _symmetrize(self, upper: np.ndarray) -> None:
+        flat = upper.reshape(-1)
+        flat[self._lower_flat] = flat[self._upper_flat]
+
+    def _update_frame(self, cache: _FrameCache) -> None:
+        # fresh arrays are rebound rather than copied: Pinocchio allocates them anyway
+        model, data = self.model, self.data
+        placement = pin.updateFramePlacement(model, data, cache.fid)
+        cache.placement = placement
+        cache.R = placement.rotation
+        cache.p = placement.translation
+        cache.J = J = pin.getFrameJacobian(model, data, cache.fid, _LWA)
+        cache.velocity = J @ self.v
+        cache.drift = pin.getFrameClassicalAcceleration(model, data, cache.fid, _LWA).vector
+
+    # ------------------------------------------------------------------ accessors
+    def _cache(self, frame: str) -> _FrameCache:
+        cache = self._frames.get(frame)
+        if cache is None:
+            cache = self.track_frame(frame)
+        if not self.updated:
+            raise ModelError("RobotModel.update(q, v) must be called before reading frames")
+        return cache
+
+    def placement(self, frame: str) -> pin.SE3:
+        """World placement of ``frame`` (a copy)."""
+        return pin.SE3(self._cache(frame).placement)
+
+    def position(self, frame: str) -> np.ndarray:
+        """World position of the origin of ``frame`` [m] (a copy)."""
+        return self._cache(frame).p.copy()
+
+    def rotation(self, frame: str) -> np.ndarray:
+        """World orientation of ``frame`` (3x3, a copy)."""
+        return self._cache(frame).R.copy()
+
+    def jacobian(self, frame: str) -> np.ndarray:
+        """6 x nv LOCAL_WORLD_ALIGNED Jacobian of ``frame`` (rows linear then angular)."""
+        return self._cache(frame).J.copy()
+
+    def frame_velocity(self, frame: str) -> np.ndarray:
+        """World-aligned twist ``[v; omega]`` of ``frame``."""
+        return self._cache(frame).velocity.copy()
+
+    def drift(self, frame: str) -> np.ndarray:
+        """Classical acceleration of ``frame`` at ``dv = 0``: ``Jdot v`` (6, world-aligned)."""
+        return self._cache(frame).drift.copy()
+
+    def mass_matrix_inverse(self) -> np.ndarray:
+        """``M(q)^-1`` (symmetric, nv x nv), computed once per update on first use.
+
+        :meth:`update` computes it eagerly when ``need_minv`` is set (the reduced formulation
+        sets it), so that its cost is counted in the model phase.
+        """
+        if not self._minv_valid:
+            pin.computeMinverse(self.model, self.data, self.q)
+            self.Minv[:] = self.data.Minv
+            self._symmetrize(self.Minv)
+            self._minv_valid = True
+        return self.Minv
+
+    def gravity(self) -> np.ndarray:
+        """Generalised gravity ``g(q)`` (size nv), computed on first use after an update."""
+        if self._gravity is None:
+            self._gravity = pin.computeGeneralizedGravity(self.model, self.data, self.q).copy()
+        return self._gravity
+
+    def actuated(self, vector_nv: np.ndarray) -> np.ndarray:
+        """The actuated part (last na entries) of a velocity-sized vector."""
+        return vector_nv[self._base_dofs:]
+
+    def joint_positions(self) -> np.ndarray:
+        """Positions of the actuated joints (na), NaN for joints with nq != 1.
+
+        A view into ``q`` when every joint has one coordinate (do not modify it).
+        """
+        if self._q_slice is not None:
+            return self.q[self._q_slice]
+        out = np.full(self.na, np.nan)
+        has_q = self._q_idx >= 0
+        out[has_q] = self.q[self._q_idx[has_q]]
+        return out
+
+    def joint_velocities(self) -> np.ndarray:
+        """Velocities of the actuated joints (na); a view into ``v`` (do not modify it)."""
+        return self.v[self._base_dofs:]
+
+    def q_index(self, joint: str) -> int:
+        """Index of a joint's position in ``q`` (-1 when the joint has nq != 1)."""
+        return int(self._q_idx[self.joint_index(joint)])
+
+    def __repr__(self) -> str:
+        base = "floating" if self.floating_base else "fixed"
+        return f"RobotModel({self.name!r}, {base} base, nq={self.nq}, nv={self.nv}, na={self.na})"

@@ -1,0 +1,24 @@
+"""Tasks: one class per task type (see each module for its equations)."""
+
+from .base import MotionTask, Task
+from .com import CoMTask
+from .force import ContactForceTask
+from .frame_tasks import OrientationTask, PoseTask, PositionTask
+from .posture import FullPostureTask, PartialPostureTask
+from .torque import TorqueTask
+
+CartesianTask = PositionTask  # OCRA's name
+
+__all__ = [
+    "CartesianTask",
+    "CoMTask",
+    "ContactForceTask",
+    "FullPostureTask",
+    "MotionTask",
+    "OrientationTask",
+    "PartialPostureTask",
+    "PoseTask",
+    "PositionTask",
+    "Task",
+    "TorqueTask",
+]

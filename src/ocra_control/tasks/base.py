@@ -1,0 +1,300 @@
+"""The task contract shared by every task type.
+
+A task is a weighted least-squares objective on one *block* of the controller's unknowns:
+
+* motion tasks (block ``dv``): residual ``J dv + Jdot v - a*`` with the servo
+  ``a* = a_ref + Kp e + Kd de`` (``e`` from current to desired, ``de`` the same for velocities);
+* torque tasks (block ``tau``): residual ``S_k tau - tau*``;
+* force tasks (block ``f``): residual ``G f - w*``.
+
+Every cycle :meth:`Task.update` writes the task's rows ``A`` and target ``r`` so that the
+residual reads ``A x_B - r`` (for motion tasks ``A = J`` and ``r = a* - Jdot v``). The
+controller stacks the rows of all its tasks and hands them to the QP as
+``0.5 || A x_B - r ||^2_W`` with ``W = diag(weight)``.
+
+Gains: ``kp >= 0`` [1/s^2], ``kd >= 0`` [1/s], ``kd = 2 sqrt(kp)`` (critical damping) unless
+given. Weights: a scalar or one per task row, ``>= 0``. Levels: integers, 0 is the highest
+priority (used by hierarchical controllers; the weighted controller ignores them).
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+
+from ocra_utils import InvalidValueError, ModelError, ShapeError, broadcast_vector
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
+
+__all__ = ["MotionTask", "Task"]
+
+
+def _gain(value: float | npt.ArrayLike, name: str, task: str) -> float | np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise InvalidValueError(f"task {task!r}: {name} must be finite and >= 0, got {value!r}")
+    return float(arr) if arr.ndim == 0 else arr.copy()
+
+
+class Task(abc.ABC):
+    """Base class of every task.
+
+    Args:
+        name: unique within a controller.
+        weight: scalar or per-row weights (>= 0).
+        level: priority level, 0 highest.
+        active: whether the task enters the QP.
+    """
+
+    block: ClassVar[str] = "dv"
+    type_name: ClassVar[str] = "task"
+
+    def __init__(
+        self,
+        name: str,
+        *,
+        weight: float | npt.ArrayLike = 1.0,
+        level: int = 0,
+        active: bool = True,
+    ) -> None:
+        if not isinstance(name, str) or not name:
+            raise InvalidValueError(f"task name: expected a non-empty string, got {name!r}")
+        self.name = name
+        self._weight_spec: float | np.ndarray = _gain(weight, "weight", name)
+        self._level = self._check_level(level)
+        self._active = bool(active)
+        self.model: RobotModel = None  # type: ignore[assignment]  # set by bind()
+        self.dim = 0
+        self.A = np.zeros((0, 0))
+        self.r = np.zeros(0)
+        self.w = np.zeros(0)
+        self._listeners: list[Callable[[Task, str], None]] = []
+
+    # ------------------------------------------------------------------ contract
+    @abc.abstractmethod
+    def _bind(self, model: RobotModel) -> int:
+        """Resolve frames/joints on ``model``; return the number of rows."""
+
+    @abc.abstractmethod
+    def update(self) -> None:
+        """Write this cycle's rows ``self.A`` and target ``self.r`` (the model is updated)."""
+
+    def block_size(self, model: RobotModel) -> int:
+        """Number of columns of ``A`` (the size of the task's block)."""
+        return model.nv if self.block == "dv" else model.na
+
+    # ------------------------------------------------------------------ binding
+    def bind(self, model: RobotModel) -> None:
+        """Attach to ``model`` (resolving names; raises typed errors) and allocate rows."""
+        dim = self._bind(model)
+        self.model = model
+        self.dim = dim
+        self.attach(np.zeros((dim, self.block_size(model))), np.zeros(dim), np.zeros(dim))
+
+    def attach(self, A: np.ndarray, r: np.ndarray, w: np.ndarray) -> None:
+        """Use ``A``, ``r``, ``w`` (views into a controller's stacked arrays) as storage."""
+        A[:] = self.A if self.A.shape == A.shape else 0.0
+        self.A, self.r, self.w = A, r, w
+        self.w[:] = broadcast_vector(self._weight_spec, self.dim, f"task {self.name!r}: weight")
+
+    def _require_model(self) -> RobotModel:
+        if self.model is None:
+            raise ModelError(f"task {self.name!r} is not bound to a model yet (add it first)")
+        return self.model
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def weight(self) -> np.ndarray:
+        """Per-row weights (a copy)."""
+        if self.model is None:
+            return np.atleast_1d(np.asarray(self._weight_spec, dtype=float)).copy()
+        return self.w.copy()
+
+    @weight.setter
+    def weight(self, value: float | npt.ArrayLike) -> None:
+        spec = _gain(value, "weight", self.name)
+        if self.model is not None:
+            self.w[:] = broadcast_vector(spec, self.dim, f"task {self.name!r}: weight")
+        self._weight_spec = spec
+        self._notify("weight")
+
+    @staticmethod
+    def _check_level(level: int) -> int:
+        if isinstance(level, bool) or not isinstance(level, (int, np.integer)) or level < 0:
+            raise InvalidValueError(f"level: expected an integer >= 0, got {level!r}")
+        return int(level)
+
+    @property
+    def level(self) -> int:
+        """Priority level, 0 highest."""
+        return self._level
+
+    @level.setter
+    def level(self, value: int) -> None:
+        self._level = self._check_level(value)
+        self._notify("level")
+
+    @property
+    def active(self) -> bool:
+        """Whether the task takes part in the QP."""
+        return self._active
+
+    def activate(self) -> None:
+        """Put the task (back) into the QP."""
+        if not self._active:
+            self._active = True
+            self._notify("active")
+
+    def deactivate(self) -> None:
+        """Take the task out of the QP (its settings are kept)."""
+        if self._active:
+            self._active = False
+            self._notify("active")
+
+    def add_listener(self, callback: Callable[[Task, str], None]) -> None:
+        """Call ``callback(task, what)`` when the level, activity or structure changes."""
+        self._listeners.append(callback)
+
+    def remove_listener(self, callback: Callable[[Task, str], None]) -> None:
+        """Stop calling ``callback``."""
+        if callback in self._listeners:
+            self._listeners.remove(callback)
+
+    def _notify(self, what: str) -> None:
+        for cb in list(self._listeners):
+            cb(self, what)
+
+    def residual(self, x_block: np.ndarray) -> np.ndarray:
+        """``A x_B - r`` for a block value (after :meth:`update`)."""
+        return self.A @ x_block - self.r
+
+    def describe(self) -> dict[str, object]:
+        """A plain description (name, type, level, weight, active), for tables and the wire."""
+        return {
+            "name": self.name,
+            "type": self.type_name,
+            "level": self.level,
+            "weight": self.weight.tolist(),
+            "active": self.active,
+            "dim": self.dim,
+        }
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name!r}, level={self.level}, active={self.active})"
+
+
+class MotionTask(Task):
+    """An acceleration task: residual ``J dv + Jdot v - a*`` (block ``dv``).
+
+    Subclasses implement :meth:`_compute`, which fills ``self.J``-rows (into ``self.A``),
+    the drift ``self.drift`` (``Jdot v``), the error ``self.e`` and its rate ``self.de``; the
+    base class then forms ``a* = a_ref + kp e + kd de`` and ``r = a* - Jdot v``.
+    """
+
+    block: ClassVar[str] = "dv"
+
+    def __init__(
+        self,
+        name: str,
+        *,
+        kp: float | npt.ArrayLike = 10.0,
+        kd: float | npt.ArrayLike | None = None,
+        weight: float | npt.ArrayLike = 1.0,
+        level: int = 0,
+        active: bool = True,
+    ) -> None:
+        super().__init__(name, weight=weight, level=level, active=active)
+        self._kp = _gain(kp, "kp", name)
+        self._kd = self._default_kd(self._kp) if kd is None else _gain(kd, "kd", name)
+        self._kd_auto = kd is None
+        self.drift = np.zeros(0)
+        self.e = np.zeros(0)
+        self.de = np.zeros(0)
+        self.a_ref = np.zeros(0)
+
+    @staticmethod
+    def _default_kd(kp: float | np.ndarray) -> float | np.ndarray:
+        return 2.0 * math.sqrt(kp) if isinstance(kp, float) else 2.0 * np.sqrt(kp)
+
+    def bind(self, model: RobotModel) -> None:
+        super().bind(model)
+        self.drift = np.zeros(self.dim)
+        self.e = np.zeros(self.dim)
+        self.de = np.zeros(self.dim)
+        if self.a_ref.shape != (self.dim,):
+            self.a_ref = np.zeros(self.dim)
+        for nm, g in (("kp", self._kp), ("kd", self._kd)):
+            if isinstance(g, np.ndarray) and g.shape != (self.dim,):
+                raise ShapeError(
+                    f"task {self.name!r}: {nm} expected a scalar or shape ({self.dim},), "
+                    f"got shape {g.shape}"
+                )
+
+    @property
+    def kp(self) -> float | np.ndarray:
+        """Stiffness gain [1/s^2] (scalar or per row)."""
+        return self._kp
+
+    @kp.setter
+    def kp(self, value: float | npt.ArrayLike) -> None:
+        self._kp = _gain(value, "kp", self.name)
+        if self._kd_auto:
+            self._kd = self._default_kd(self._kp)
+
+    @property
+    def kd(self) -> float | np.ndarray:
+        """Damping gain [1/s] (scalar or per row); ``2 sqrt(kp)`` unless set."""
+        return self._kd
+
+    @kd.setter
+    def kd(self, value: float | npt.ArrayLike | None) -> None:
+        if value is None:
+            self._kd_auto = True
+            self._kd = self._default_kd(self._kp)
+        else:
+            self._kd_auto = False
+            self._kd = _gain(value, "kd", self.name)
+
+    @abc.abstractmethod
+    def _compute(self) -> None:
+        """Fill ``self.A`` (= J), ``self.drift``, ``self.e`` and ``self.de``."""
+
+    def update(self) -> None:
+        """Compute ``J``, ``Jdot v``, the errors, and ``r = a_ref + kp e + kd de - Jdot v``."""
+        self._compute()
+        r = self.r
+        np.multiply(self.e, self._kp, out=r)
+        r += self._kd * self.de
+        r += self.a_ref
+        r -= self.drift
+
+    @property
+    def jacobian(self) -> np.ndarray:
+        """The task Jacobian ``J`` of the last update (a copy)."""
+        return self.A.copy()
+
+    @property
+    def error(self) -> np.ndarray:
+        """Error from current to desired of the last update (a copy)."""
+        return self.e.copy()
+
+    @property
+    def error_rate(self) -> np.ndarray:
+        """Velocity error (desired minus current) of the last update (a copy)."""
+        return self.de.copy()
+
+    def desired_acceleration(self) -> np.ndarray:
+        """The servo output ``a* = a_ref + kp e + kd de`` of the last update."""
+        return self.r + self.drift
+
+    def describe(self) -> dict[str, object]:
+        out = super().describe()
+        out["kp"] = np.asarray(self.kp).tolist()
+        out["kd"] = np.asarray(self.kd).tolist()
+        return out

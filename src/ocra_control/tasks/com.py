@@ -1,0 +1,91 @@
+"""Centre-of-mass task.
+
+Residual over the selected axes ``k``::
+
+    Jcom[k] dv + (Jcom_dot v)[k] - (a_ref + kp (c_des - c) + kd (cdot_des - cdot))[k]
+
+``c`` is the CoM position in the world frame [m].
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+
+from ocra_utils import as_vector
+
+from ._geometry import axes_name, parse_axes
+from .base import MotionTask
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
+
+__all__ = ["CoMTask"]
+
+
+class CoMTask(MotionTask):
+    """Track a CoM position (and velocity/acceleration) along some world axes."""
+
+    type_name: ClassVar[str] = "com"
+
+    def __init__(self, name: str, *, axes: str = "xyz", **kwargs: object) -> None:
+        super().__init__(name, **kwargs)  # type: ignore[arg-type]
+        self.axes = parse_axes(axes, name)
+        self._all = len(self.axes) == 3
+        self._p_des: np.ndarray | None = None
+        self._v_des = np.zeros(3)
+        self._a3 = np.zeros(3)
+
+    def _bind(self, model: RobotModel) -> int:
+        return len(self.axes)
+
+    def set_desired(
+        self,
+        position: npt.ArrayLike | None = None,
+        velocity: npt.ArrayLike | None = None,
+        acceleration: npt.ArrayLike | None = None,
+    ) -> None:
+        """Desired CoM position [m], velocity [m/s], acceleration [m/s^2], all 3-vectors."""
+        if position is not None:
+            self._p_des = as_vector(position, 3, f"task {self.name!r}: desired position").copy()
+        self._v_des = (
+            np.zeros(3) if velocity is None
+            else as_vector(velocity, 3, f"task {self.name!r}: desired velocity").copy()
+        )
+        self._a3 = (
+            np.zeros(3) if acceleration is None
+            else as_vector(acceleration, 3, f"task {self.name!r}: desired acceleration").copy()
+        )
+        self.a_ref = self._a3[self.axes]
+
+    @property
+    def desired_position(self) -> np.ndarray | None:
+        """The target CoM position (``None`` until set or first updated)."""
+        return None if self._p_des is None else self._p_des.copy()
+
+    def current_position(self) -> np.ndarray:
+        """CoM position of the model's current state [m]."""
+        return self._require_model().com.copy()
+
+    def _compute(self) -> None:
+        m = self.model
+        if self._p_des is None:
+            self._p_des = m.com.copy()
+        if self._all:
+            self.A[:] = m.Jcom
+            np.copyto(self.drift, m.com_drift)
+            np.subtract(self._p_des, m.com, out=self.e)
+            np.subtract(self._v_des, m.com_velocity, out=self.de)
+        else:
+            ax = self.axes
+            self.A[:] = m.Jcom[ax]
+            self.drift[:] = m.com_drift[ax]
+            self.e[:] = (self._p_des - m.com)[ax]
+            self.de[:] = (self._v_des - m.com_velocity)[ax]
+
+    def describe(self) -> dict[str, object]:
+        out = super().describe()
+        out["axes"] = axes_name(self.axes)
+        return out

@@ -1,0 +1,116 @@
+"""Contact force task: servo the total wrench of a contact (OCRA's force task, PI servo).
+
+With ``G`` the map from the contact's point forces to their total wrench at the contact
+frame origin (world-aligned ``[force; moment]``), the residual over the selected components
+``k`` (block ``f``) is::
+
+    (G f)[k] - w*[k],     w* = w_ref + kp (w_ref - w_meas) + ki integral(w_ref - w_meas) dt
+
+``w_meas`` is the measured wrench given with :meth:`ContactForceTask.set_measured` (a force
+sensor); without a measurement the servo is open-loop (``w* = w_ref``).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+
+from ocra_utils import InvalidValueError, as_vector
+
+from ._geometry import skew
+from .base import Task
+
+if TYPE_CHECKING:
+    from ..contacts.base import Contact
+    from ..model import RobotModel
+
+__all__ = ["ContactForceTask"]
+
+_COMPONENTS = {"fx": 0, "fy": 1, "fz": 2, "tx": 3, "ty": 4, "tz": 5}
+
+
+class ContactForceTask(Task):
+    """Track a desired wrench at a contact of the same controller.
+
+    Args:
+        contact: the contact object (already added to, or added with, the controller).
+        components: which of ``fx fy fz tx ty tz`` to servo (default: the 3 forces).
+        kp: proportional gain on the wrench error [-]; ki: integral gain [1/s].
+        dt: the control period [s] for the integral.
+    """
+
+    block: ClassVar[str] = "f"
+    type_name: ClassVar[str] = "force"
+
+    def __init__(
+        self, name: str, contact: Contact, *, components: str = "fx fy fz",
+        kp: float = 0.0, ki: float = 0.0, dt: float = 1e-3, **kwargs: object,
+    ) -> None:
+        super().__init__(name, **kwargs)  # type: ignore[arg-type]
+        from ..contacts.base import Contact as _Contact
+
+        if not isinstance(contact, _Contact):
+            raise InvalidValueError(f"task {name!r}: expected a Contact, got {contact!r}")
+        comps = components.split()
+        bad = [c for c in comps if c not in _COMPONENTS]
+        if bad or not comps:
+            raise InvalidValueError(
+                f"task {name!r}: components must be among {' '.join(_COMPONENTS)}, got {bad}"
+            )
+        if kp < 0 or ki < 0 or dt <= 0:
+            raise InvalidValueError(f"task {name!r}: expected kp, ki >= 0 and dt > 0")
+        self.contact = contact
+        self.components = np.array([_COMPONENTS[c] for c in comps], dtype=int)
+        self.kp, self.ki, self.dt = float(kp), float(ki), float(dt)
+        self._w_ref = np.zeros(6)
+        self._w_meas: np.ndarray | None = None
+        self._integral = np.zeros(6)
+        self.force_columns = slice(0, 0)  # set by the controller's layout
+        self._nf = 0
+
+    def _bind(self, model: RobotModel) -> int:
+        return len(self.components)
+
+    def block_size(self, model: RobotModel) -> int:
+        return self._nf
+
+    def set_layout(self, columns: slice, n_forces: int) -> None:
+        """Called by the controller: where the contact's forces sit in the ``f`` block."""
+        self.force_columns = columns
+        self._nf = n_forces
+
+    def set_desired(self, wrench: npt.ArrayLike) -> None:
+        """Desired wrench ``[fx fy fz tx ty tz]`` [N, Nm], world-aligned, at the contact frame."""
+        self._w_ref = as_vector(wrench, 6, f"task {self.name!r}: desired wrench").copy()
+
+    def set_measured(self, wrench: npt.ArrayLike | None) -> None:
+        """Measured wrench (same convention), or ``None`` to run open-loop."""
+        self._w_meas = None if wrench is None else as_vector(
+            wrench, 6, f"task {self.name!r}: measured wrench").copy()
+
+    def update(self) -> None:
+        """Rows ``G[k]`` over the contact's forces, and the PI target."""
+        c = self.contact
+        R = c.contact_rotation()
+        pts = c.point_offsets() @ R.T
+        A = self.A
+        A[:] = 0.0
+        col = self.force_columns.start
+        G = np.zeros((6, 3))
+        G[:3] = np.eye(3)
+        for i, r in enumerate(pts):
+            G[3:] = skew(r)
+            A[:, col + 3 * i : col + 3 * i + 3] = G[self.components]
+        target = self._w_ref.copy()
+        if self._w_meas is not None:
+            err = self._w_ref - self._w_meas
+            self._integral += err * self.dt
+            target += self.kp * err + self.ki * self._integral
+        self.r[:] = target[self.components]
+
+    def describe(self) -> dict[str, object]:
+        out = super().describe()
+        out["contact"] = self.contact.name
+        return out

@@ -1,0 +1,139 @@
+"""Joint-space posture tasks: all actuated joints, or a subset chosen by name.
+
+Residual (rows ``k`` over the selected joints, velocity indices ``i_k``)::
+
+    dv[i_k] - (a_ref + kp (q_des - q) + kd (v_des - v))        [rad/s^2 or m/s^2]
+
+The Jacobian is a constant selection, the drift is zero.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+
+from ocra_utils import DuplicateNameError, ModelError, as_vector
+
+from .base import MotionTask
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
+
+__all__ = ["FullPostureTask", "PartialPostureTask"]
+
+
+class _PostureTask(MotionTask):
+    type_name: ClassVar[str] = "posture"
+
+    def __init__(self, name: str, **kwargs: object) -> None:
+        super().__init__(name, **kwargs)  # type: ignore[arg-type]
+        self._q_des: np.ndarray | None = None
+        self._v_des: np.ndarray | None = None
+        self._pending: tuple[object, object, object] | None = None
+        self._qi = np.zeros(0, dtype=int)  # indices in q
+        self._vi = np.zeros(0, dtype=int)  # indices in v
+        self.joints: tuple[str, ...] = ()
+
+    def _select(self, model: RobotModel, joints: Sequence[str]) -> int:
+        seen = set()
+        for j in joints:
+            if j in seen:
+                raise DuplicateNameError(f"task {self.name!r}: joint {j!r} listed twice")
+            seen.add(j)
+        idx = [model.joint_index(j) for j in joints]
+        qi = [model.q_index(j) for j in joints]
+        if any(i < 0 for i in qi):
+            raise ModelError(f"task {self.name!r}: posture tasks need 1-DoF joints")
+        self.joints = tuple(joints)
+        self._qi = np.array(qi, dtype=int)
+        self._vi = np.array(idx, dtype=int) + model.base_dofs
+        self._contiguous = bool(np.all(np.diff(self._vi) == 1)) if len(idx) else False
+        return len(idx)
+
+    def attach(self, A: np.ndarray, r: np.ndarray, w: np.ndarray) -> None:
+        super().attach(A, r, w)
+        A[:] = 0.0
+        A[np.arange(self.dim), self._vi] = 1.0
+
+    def bind(self, model: RobotModel) -> None:
+        super().bind(model)
+        if self._pending is not None:
+            self.set_desired(*self._pending)  # type: ignore[arg-type]
+            self._pending = None
+
+    def set_desired(
+        self,
+        q: npt.ArrayLike | None = None,
+        v: npt.ArrayLike | None = None,
+        a: npt.ArrayLike | None = None,
+    ) -> None:
+        """Desired joint positions, velocities and feed-forward accelerations (one per joint).
+
+        A scalar is broadcast to every joint. Omitted velocity/acceleration mean zero; an
+        omitted position keeps the previous target (the posture at the first update if none).
+        """
+        if self.model is None:
+            self._pending = (q, v, a)
+            return
+        n = self.dim
+
+        def vec(x: npt.ArrayLike, what: str) -> np.ndarray:
+            arr = np.asarray(x, dtype=float)
+            if arr.ndim == 0:
+                arr = np.full(n, float(arr))
+            return as_vector(arr, n, f"task {self.name!r}: desired {what}").copy()
+
+        if q is not None:
+            self._q_des = vec(q, "q")
+        self._v_des = None if v is None else vec(v, "v")
+        self.a_ref = np.zeros(n) if a is None else vec(a, "a")
+
+    @property
+    def desired_q(self) -> np.ndarray | None:
+        """The target joint positions (``None`` until set or first updated)."""
+        return None if self._q_des is None else self._q_des.copy()
+
+    def _compute(self) -> None:
+        model = self.model
+        q = model.q[self._qi]
+        if self._q_des is None:
+            self._q_des = q.copy()  # hold the posture it had when it started
+        np.subtract(self._q_des, q, out=self.e)
+        vi = self._vi
+        vj = model.v[vi[0] : vi[-1] + 1] if self._contiguous else model.v[vi]
+        if self._v_des is None:
+            np.negative(vj, out=self.de)
+        else:
+            np.subtract(self._v_des, vj, out=self.de)
+
+    def describe(self) -> dict[str, object]:
+        out = super().describe()
+        out["joints"] = list(self.joints)
+        return out
+
+
+class FullPostureTask(_PostureTask):
+    """Posture of every actuated joint (``na`` rows)."""
+
+    type_name: ClassVar[str] = "fullposture"
+
+    def _bind(self, model: RobotModel) -> int:
+        return self._select(model, model.joint_names)
+
+
+class PartialPostureTask(_PostureTask):
+    """Posture of the named joints (one row each, in the order given)."""
+
+    type_name: ClassVar[str] = "partialposture"
+
+    def __init__(self, name: str, joints: Sequence[str], **kwargs: object) -> None:
+        super().__init__(name, **kwargs)
+        if isinstance(joints, str) or not joints:
+            raise ModelError(f"task {name!r}: expected a non-empty list of joint names")
+        self._joint_request = list(joints)
+
+    def _bind(self, model: RobotModel) -> int:
+        return self._select(model, self._joint_request)

@@ -1,0 +1,137 @@
+"""The iCub model from the ``icub-models`` package, ready for whole-body control.
+
+:func:`load_model` returns a floating-base (or fixed-base) :class:`~ocra_control.RobotModel`
+with
+
+* realistic torque limits: the URDF gives 37/55.5 Nm for the leg joints (kept) and a 50000 Nm
+  placeholder for the others, replaced by :data:`ICUB_TORQUE_LIMITS` (the original OCRA server
+  clamped every joint to 24 Nm instead);
+* the sole frames ``l_sole``/``r_sole`` and their corner points :data:`SOLE_CORNERS` (from the
+  URDF's foot collision boxes, 0.16 m x 0.072 m, in the sole frames: x forward, z up);
+* a home posture with both feet flat on the ground ``z = 0``, knees bent, the robot facing
+  world +x (base yawed by pi: iCub's ``root_link`` has x backwards).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from ocra_control import RobotModel
+from ocra_utils import ModelError, UnknownNameError
+
+__all__ = [
+    "DEFAULT_VARIANT",
+    "HOME_JOINTS",
+    "ICUB_TORQUE_LIMITS",
+    "SOLE_CORNERS",
+    "SOLE_FRAMES",
+    "home_configuration",
+    "load_model",
+    "urdf_path",
+]
+
+DEFAULT_VARIANT = "iCubGazeboV2_5"
+
+#: Symmetric joint torque limits [Nm]. Legs: the URDF's values. Torso, arms and neck: the
+#: URDF only has a 50000 Nm placeholder; these are conservative values of the order of the
+#: iCub v2 actuators (brushless/DC motors with 1:100 harmonic drives; wrist and neck joints
+#: are much weaker), enough for whole-body balancing and reaching. Override any of them with
+#: ``load_model(torque_limits={...})``.
+ICUB_TORQUE_LIMITS: dict[str, float] = {
+    "torso_pitch": 36.0, "torso_roll": 36.0, "torso_yaw": 24.0,
+    "neck_pitch": 6.0, "neck_roll": 6.0, "neck_yaw": 3.0,
+    **{f"{s}_{j}": v for s in "lr" for j, v in (
+        ("shoulder_pitch", 30.0), ("shoulder_roll", 30.0), ("shoulder_yaw", 20.0),
+        ("elbow", 20.0), ("wrist_prosup", 3.0), ("wrist_pitch", 2.0), ("wrist_yaw", 2.0),
+    )},
+}
+
+SOLE_FRAMES = ("l_sole", "r_sole")
+
+_SOLE_LENGTH, _SOLE_WIDTH, _SOLE_CENTER_X, _SOLE_CENTER_Y = 0.16, 0.072, 0.0265, 0.005
+
+
+def _corners(center_y: float) -> np.ndarray:
+    hl, hw = 0.5 * _SOLE_LENGTH, 0.5 * _SOLE_WIDTH
+    cx = _SOLE_CENTER_X
+    return np.array(
+        ((cx + hl, center_y + hw, 0.0), (cx + hl, center_y - hw, 0.0),
+         (cx - hl, center_y - hw, 0.0), (cx - hl, center_y + hw, 0.0))
+    )
+
+
+#: Sole corner points in each sole frame [m] (front-left, front-right, back-right, back-left).
+SOLE_CORNERS: dict[str, np.ndarray] = {
+    "l_sole": _corners(+_SOLE_CENTER_Y),
+    "r_sole": _corners(-_SOLE_CENTER_Y),
+}
+
+#: Home joint angles [rad]; joints not listed are 0.
+HOME_JOINTS: dict[str, float] = {
+    **{f"{s}_{j}": v for s in "lr" for j, v in (
+        ("hip_pitch", 0.35), ("knee", -0.7), ("ankle_pitch", -0.35),
+        ("shoulder_pitch", -0.35), ("shoulder_roll", 0.45), ("elbow", 0.9),
+    )},
+}
+
+
+def urdf_path(variant: str = DEFAULT_VARIANT) -> str:
+    """Path of the URDF of an ``icub-models`` variant; unknown names list the known ones."""
+    import icub_models
+
+    names = sorted(icub_models.get_robot_names())
+    if variant not in names:
+        raise UnknownNameError(variant, names, "among the icub-models variants")
+    return str(icub_models.get_model_file(variant))
+
+
+def home_configuration(model: pin.Model, floating_base: bool = True) -> np.ndarray:
+    """The home configuration: :data:`HOME_JOINTS`, feet flat on ``z = 0``, facing +x."""
+    q = pin.neutral(model)
+    for joint, value in HOME_JOINTS.items():
+        if model.existJointName(joint):
+            q[model.joints[model.getJointId(joint)].idx_q] = value
+    if floating_base:
+        q[3:7] = (0.0, 0.0, math.sin(math.pi / 2), math.cos(math.pi / 2))  # yaw pi
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, q)
+        z = [data.oMf[model.getFrameId(f)].translation[2] for f in SOLE_FRAMES]
+        q[2] -= float(np.mean(z))
+    return q
+
+
+def load_model(
+    variant: str = DEFAULT_VARIANT,
+    *,
+    floating_base: bool = True,
+    torque_limits: dict[str, float] | None = None,
+) -> RobotModel:
+    """Load iCub as a :class:`RobotModel` (see the module docstring for what it carries).
+
+    Args:
+        variant: an ``icub-models`` robot name (``iCubGazeboV2_5`` by default).
+        floating_base: add a free-flyer root joint (a standing robot) or fix the base.
+        torque_limits: per-joint overrides on top of :data:`ICUB_TORQUE_LIMITS` [Nm].
+    """
+    path = urdf_path(variant)
+    try:
+        if floating_base:
+            pmodel = pin.buildModelFromUrdf(path, pin.JointModelFreeFlyer())
+        else:
+            pmodel = pin.buildModelFromUrdf(path)
+    except Exception as exc:
+        raise ModelError(f"could not load iCub variant {variant!r} from {path}: {exc}") from exc
+    pmodel.name = variant
+    limits = {k: v for k, v in ICUB_TORQUE_LIMITS.items() if pmodel.existJointName(k)}
+    limits.update(torque_limits or {})
+    model = RobotModel(
+        pmodel, name=variant, torque_limits=limits,
+        home=home_configuration(pmodel, floating_base),
+    )
+    model.sole_frames = SOLE_FRAMES  # type: ignore[attr-defined]
+    model.sole_corners = {k: v.copy() for k, v in SOLE_CORNERS.items()}  # type: ignore[attr-defined]
+    model.urdf_path = path  # type: ignore[attr-defined]
+    return model

@@ -1,0 +1,280 @@
+"""Variables laid out in one vector, and dense QP assembly into preallocated buffers.
+
+A controller's unknowns come in named *blocks* (``dv``, ``tau``, ``f``...). A *formulation*
+chooses the decision vector ``x`` and says how every block depends on it, affinely:
+
+.. math:: x_B = T_B x + t_B
+
+A block that is a slice of ``x`` (``T_B`` a column selection, ``t_B = 0``) is a
+:class:`BlockMap` with ``T=None``: terms on it are copied into columns instead of multiplied.
+A block eliminated by the formulation (the accelerations of the reduced formulation,
+``dv = M^{-1}(S^T tau + J_c^T f - h)``) carries a dense ``T`` and ``t``.
+
+:class:`QPAssembler` then turns terms written on blocks into the :class:`~ocra_optim.QPProblem`
+over ``x``:
+
+* weighted least squares ``0.5 || A x_B - r ||^2_W`` adds ``M^T W M`` to ``H`` and
+  ``-M^T W (r - A t_B)`` to ``g``, with ``M = A T_B``;
+* equalities ``A x_B = b`` and two-sided inequalities ``l <= C x_B <= u`` become rows over ``x``;
+* bounds ``lb <= x_B <= ub`` on a slice block become bounds on ``x``; on a mapped block they
+  become inequality rows.
+
+Buffers grow when a cycle needs more rows than the last and are reused otherwise, so the
+steady-state cycle allocates no QP-sized arrays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ocra_utils import ShapeError, UnknownNameError
+
+from .problem import QPProblem
+
+__all__ = ["BlockMap", "QPAssembler", "VariableLayout"]
+
+
+class VariableLayout:
+    """Named blocks laid out one after the other in one vector."""
+
+    def __init__(self, blocks: dict[str, int] | list[tuple[str, int]]) -> None:
+        items = list(blocks.items()) if isinstance(blocks, dict) else list(blocks)
+        self.slices: dict[str, slice] = {}
+        start = 0
+        for name, size in items:
+            if size < 0:
+                raise ShapeError(f"block {name!r}: expected a size >= 0, got {size}")
+            self.slices[name] = slice(start, start + size)
+            start += size
+        self.size = start
+
+    def __getitem__(self, name: str) -> slice:
+        try:
+            return self.slices[name]
+        except KeyError:
+            raise UnknownNameError(name, self.slices, "in the variable layout") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.slices
+
+    def __repr__(self) -> str:
+        inner = ", ".join(f"{k}={s.stop - s.start}" for k, s in self.slices.items())
+        return f"VariableLayout({inner}; n={self.size})"
+
+
+@dataclass
+class BlockMap:
+    """How one block depends on the decision vector: ``x_B = T x + t``, or a slice of ``x``."""
+
+    size: int
+    columns: slice | None = None  # set when the block is the slice x[columns]
+    T: np.ndarray | None = None  # (size, n) when mapped
+    t: np.ndarray | None = None  # (size,) when mapped
+
+    @property
+    def is_slice(self) -> bool:
+        """True when the block is a plain slice of ``x``."""
+        return self.columns is not None
+
+    @classmethod
+    def slice_of(cls, columns: slice) -> BlockMap:
+        """A block that is ``x[columns]``."""
+        return cls(size=columns.stop - columns.start, columns=columns)
+
+    @classmethod
+    def mapped(cls, T: np.ndarray, t: np.ndarray) -> BlockMap:
+        """A block that is ``T x + t`` (arrays are referenced, not copied)."""
+        return cls(size=T.shape[0], T=T, t=t)
+
+    def value(self, x: np.ndarray) -> np.ndarray:
+        """The block's value at ``x``."""
+        if self.columns is not None:
+            return x[self.columns]
+        return self.T @ x + self.t  # type: ignore[operator]
+
+
+class QPAssembler:
+    """Accumulates costs, equalities, inequalities and bounds into one :class:`QPProblem`.
+
+    Usage per cycle: :meth:`begin`, then any number of ``add_*`` calls, then :meth:`problem`.
+    """
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.H = np.zeros((n, n))
+        self.g = np.zeros(n)
+        self.lb = np.full(n, -np.inf)
+        self.ub = np.full(n, np.inf)
+        self._A = np.zeros((0, n))
+        self._b = np.zeros(0)
+        self._C = np.zeros((0, n))
+        self._l = np.zeros(0)
+        self._u = np.zeros(0)
+        self.n_eq = 0
+        self.n_in = 0
+        self._has_bounds = False
+
+    # -------------------------------------------------------------- buffers
+    def begin(self, eq_capacity: int = 0, in_capacity: int = 0) -> None:
+        """Start a new cycle: zero the cost, drop all rows and bounds, reserve row capacity."""
+        self.H.fill(0.0)
+        self.g.fill(0.0)
+        self.n_eq = 0
+        self.n_in = 0
+        if self._has_bounds:
+            self.lb.fill(-np.inf)
+            self.ub.fill(np.inf)
+            self._has_bounds = False
+        self._reserve_eq(eq_capacity)
+        self._reserve_in(in_capacity)
+
+    def _reserve_eq(self, rows: int) -> None:
+        if rows > self._A.shape[0]:
+            cap = max(rows, 2 * self._A.shape[0])
+            A = np.zeros((cap, self.n))
+            b = np.zeros(cap)
+            A[: self.n_eq] = self._A[: self.n_eq]
+            b[: self.n_eq] = self._b[: self.n_eq]
+            self._A, self._b = A, b
+
+    def _reserve_in(self, rows: int) -> None:
+        if rows > self._C.shape[0]:
+            cap = max(rows, 2 * self._C.shape[0])
+            C = np.zeros((cap, self.n))
+            lo = np.zeros(cap)
+            up = np.zeros(cap)
+            C[: self.n_in] = self._C[: self.n_in]
+            lo[: self.n_in] = self._l[: self.n_in]
+            up[: self.n_in] = self._u[: self.n_in]
+            self._C, self._l, self._u = C, lo, up
+
+    # -------------------------------------------------------------- terms
+    def add_cost(self, block: BlockMap, H_B: np.ndarray, g_B: np.ndarray) -> None:
+        """Add ``0.5 x_B^T H_B x_B + g_B^T x_B`` (``H_B`` symmetric) to the cost."""
+        if block.columns is not None:
+            c = block.columns
+            self.H[c, c] += H_B
+            self.g[c] += g_B
+        else:
+            T, t = block.T, block.t
+            HT = H_B @ T
+            self.H += T.T @ HT
+            self.g += T.T @ (H_B @ t + g_B)
+
+    def add_least_squares(
+        self, block: BlockMap, A: np.ndarray, r: np.ndarray, w: np.ndarray | float
+    ) -> None:
+        """Add ``0.5 || A x_B - r ||^2_W`` with ``W = diag(w)`` (``w`` scalar or per row)."""
+        WA = A * w if np.ndim(w) == 0 else A * w[:, None]
+        self.add_cost(block, A.T @ WA, -(WA.T @ r))
+
+    def add_diagonal_cost(self, block: BlockMap, weight: np.ndarray | float) -> None:
+        """Add the regularisation ``0.5 x_B^T diag(weight) x_B``."""
+        if block.columns is not None:
+            c = block.columns
+            diag = self.H.reshape(-1)[c.start * (self.n + 1) : c.stop * (self.n + 1) : self.n + 1]
+            diag += weight
+        else:
+            T, t = block.T, block.t
+            WT = T * weight if np.ndim(weight) == 0 else T * np.asarray(weight)[:, None]
+            self.H += T.T @ WT
+            self.g += WT.T @ t
+
+    def add_equality(self, block: BlockMap | None, A: np.ndarray, b: np.ndarray) -> slice:
+        """Add rows ``A x_B = b`` (``block=None``: ``A`` is already over ``x``). Returns their rows."""
+        k = A.shape[0]
+        self._reserve_eq(self.n_eq + k)
+        rows = slice(self.n_eq, self.n_eq + k)
+        if block is None:
+            self._A[rows] = A
+            self._b[rows] = b
+        elif block.columns is not None:
+            self._A[rows] = 0.0
+            self._A[rows, block.columns] = A
+            self._b[rows] = b
+        else:
+            self._A[rows] = A @ block.T
+            self._b[rows] = b - A @ block.t
+        self.n_eq += k
+        return rows
+
+    def equality_rows(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Reserve ``k`` zeroed equality rows over ``x`` and return views to fill in place."""
+        self._reserve_eq(self.n_eq + k)
+        rows = slice(self.n_eq, self.n_eq + k)
+        self._A[rows] = 0.0
+        self.n_eq += k
+        return self._A[rows], self._b[rows]
+
+    def add_inequality(
+        self, block: BlockMap | None, C: np.ndarray, lower: np.ndarray, upper: np.ndarray
+    ) -> slice:
+        """Add rows ``lower <= C x_B <= upper`` (infinite sides allowed). Returns their rows."""
+        k = C.shape[0]
+        self._reserve_in(self.n_in + k)
+        rows = slice(self.n_in, self.n_in + k)
+        if block is None:
+            self._C[rows] = C
+            self._l[rows] = lower
+            self._u[rows] = upper
+        elif block.columns is not None:
+            self._C[rows] = 0.0
+            self._C[rows, block.columns] = C
+            self._l[rows] = lower
+            self._u[rows] = upper
+        else:
+            self._C[rows] = C @ block.T
+            shift = C @ block.t
+            self._l[rows] = lower - shift
+            self._u[rows] = upper - shift
+        self.n_in += k
+        return rows
+
+    def add_bounds(
+        self, block: BlockMap, lower: np.ndarray, upper: np.ndarray,
+        indices: np.ndarray | slice | None = None,
+    ) -> None:
+        """Bound ``lower <= x_B[indices] <= upper``; on a mapped block this adds rows instead."""
+        if block.columns is not None:
+            c = block.columns
+            if indices is None:
+                sel: slice | np.ndarray = c
+            elif isinstance(indices, slice):
+                sel = slice(c.start + (indices.start or 0), c.start + (indices.stop or block.size))
+            else:
+                sel = c.start + indices
+            if isinstance(sel, slice):  # views: tighten in place
+                np.maximum(self.lb[sel], lower, out=self.lb[sel])
+                np.minimum(self.ub[sel], upper, out=self.ub[sel])
+            else:
+                self.lb[sel] = np.maximum(self.lb[sel], lower)
+                self.ub[sel] = np.minimum(self.ub[sel], upper)
+            self._has_bounds = True
+        else:
+            T, t = block.T, block.t
+            if indices is not None:
+                T, t = T[indices], t[indices]
+            k = T.shape[0]
+            self._reserve_in(self.n_in + k)
+            rows = slice(self.n_in, self.n_in + k)
+            self._C[rows] = T
+            self._l[rows] = lower - t
+            self._u[rows] = upper - t
+            self.n_in += k
+
+    # -------------------------------------------------------------- result
+    def problem(self) -> QPProblem:
+        """The assembled problem; its arrays are views of this assembler's buffers."""
+        return QPProblem(
+            H=self.H,
+            g=self.g,
+            A=self._A[: self.n_eq],
+            b=self._b[: self.n_eq],
+            C=self._C[: self.n_in],
+            l=self._l[: self.n_in],
+            u=self._u[: self.n_in],
+            lb=self.lb if self._has_bounds else None,
+            ub=self.ub if self._has_bounds else None,
+        )

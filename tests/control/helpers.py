@@ -1,0 +1,50 @@
+"""Problem builders shared by the controller tests."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ocra_control import (
+    CoMTask,
+    FullPostureTask,
+    OrientationTask,
+    PlanarContact,
+    PositionTask,
+    WocraController,
+)
+
+
+def icub_standing(model, *, mu: float = 0.3, controller=WocraController, **kwargs):
+    """The iCub standing problem: 2 feet x 4 corners, CoM, posture, torso, both hands."""
+    ctrl = controller(model, **kwargs)
+    for sole in model.sole_frames:
+        ctrl.add_task(PlanarContact(sole, sole, model.sole_corners[sole], mu=mu))
+    ctrl.add_task(CoMTask("com", kp=400.0, weight=100.0))
+    ctrl.add_task(FullPostureTask("posture", kp=10.0, weight=0.01))
+    ctrl.add_task(OrientationTask("torso", "chest", kp=20.0, weight=1.0))
+    ctrl.add_task(PositionTask("r_hand", "r_hand", kp=100.0, weight=100.0))
+    ctrl.add_task(PositionTask("l_hand", "l_hand", kp=100.0, weight=100.0))
+    return ctrl
+
+
+def perturb_targets(ctrl, model, rng: np.random.Generator) -> None:
+    """Random targets near the current state so that every task is active."""
+    model.update(model.q, model.v)
+    ctrl.get_task("com").set_desired(model.com + rng.normal(scale=0.01, size=3))
+    for hand in ("r_hand", "l_hand"):
+        ctrl.get_task(hand).set_desired(model.position(hand) + rng.normal(scale=0.05, size=3))
+
+
+def friction_violation(result, ctrl) -> float:
+    """Largest violation of the true cone |f_t| <= mu f_n over all active contact points."""
+    worst = 0.0
+    for contact in ctrl.contacts():
+        if not contact.active:
+            continue
+        f = result.contact_forces[contact.name]
+        n = contact.normal()
+        fn = f @ n
+        ft = np.linalg.norm(f - np.outer(fn, n), axis=1)
+        worst = max(worst, float(np.max(ft - contact.mu * fn)))
+        worst = max(worst, float(np.max(contact.min_normal_force - fn)))
+    return worst
