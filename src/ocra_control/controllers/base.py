@@ -142,6 +142,9 @@ class WholeBodyController(abc.ABC):
     def _solvers_changed(self) -> None:  # noqa: B027 - an optional hook
         """Hook for subclasses that hold several solver instances."""
 
+    def _before_cycle(self) -> None:  # noqa: B027 - an optional hook
+        """Hook run at the start of every :meth:`compute` (transitions advance here)."""
+
     # ================================================================== tasks
     def add_task(self, task: Task) -> Task:
         """Add a task (or a contact); it is bound to the model now, so bad names raise here."""
@@ -355,6 +358,7 @@ class WholeBodyController(abc.ABC):
         model = self.model
         if not model.updated:
             raise ModelError("call model.update(q, v) before controller.compute()")
+        self._before_cycle()
         if self._dirty:
             self._rebuild()
         for t in self._updated_tasks:
