@@ -20,7 +20,9 @@ over ``x``:
   become inequality rows.
 
 Buffers grow when a cycle needs more rows than the last and are reused otherwise, so the
-steady-state cycle allocates no QP-sized arrays.
+steady-state cycle allocates no QP-sized arrays. Rows written on a slice block are zero
+outside the block; when a cycle writes the same rows on the same columns as the cycle
+before, those zeros are still in place and are not written again.
 """
 
 from __future__ import annotations
@@ -115,6 +117,12 @@ class QPAssembler:
         self.n_eq = 0
         self.n_in = 0
         self._has_bounds = False
+        # (rows, columns) written on slice blocks, this cycle and the previous one
+        self._eq_writes: list[tuple[int, int, int, int]] = []
+        self._in_writes: list[tuple[int, int, int, int]] = []
+        self._eq_prev: list[tuple[int, int, int, int]] = []
+        self._in_prev: list[tuple[int, int, int, int]] = []
+        self._problem: QPProblem | None = None
 
     # -------------------------------------------------------------- buffers
     def begin(self, eq_capacity: int = 0, in_capacity: int = 0) -> None:
@@ -123,6 +131,8 @@ class QPAssembler:
         self.g.fill(0.0)
         self.n_eq = 0
         self.n_in = 0
+        self._eq_prev, self._eq_writes = self._eq_writes, []
+        self._in_prev, self._in_writes = self._in_writes, []
         if self._has_bounds:
             self.lb.fill(-np.inf)
             self.ub.fill(np.inf)
@@ -138,6 +148,7 @@ class QPAssembler:
             A[: self.n_eq] = self._A[: self.n_eq]
             b[: self.n_eq] = self._b[: self.n_eq]
             self._A, self._b = A, b
+            self._eq_prev = []
 
     def _reserve_in(self, rows: int) -> None:
         if rows > self._C.shape[0]:
@@ -149,6 +160,7 @@ class QPAssembler:
             lo[: self.n_in] = self._l[: self.n_in]
             up[: self.n_in] = self._u[: self.n_in]
             self._C, self._l, self._u = C, lo, up
+            self._in_prev = []
 
     # -------------------------------------------------------------- terms
     def add_cost(self, block: BlockMap, H_B: np.ndarray, g_B: np.ndarray) -> None:
@@ -191,14 +203,24 @@ class QPAssembler:
             self._A[rows] = A
             self._b[rows] = b
         elif block.columns is not None:
-            self._A[rows] = 0.0
-            self._A[rows, block.columns] = A
+            self._write_on_slice(self._A, self._eq_writes, self._eq_prev, rows, block.columns, A)
             self._b[rows] = b
         else:
             self._A[rows] = A @ block.T
             self._b[rows] = b - A @ block.t
         self.n_eq += k
         return rows
+
+    @staticmethod
+    def _write_on_slice(
+        M: np.ndarray, writes: list[tuple[int, int, int, int]],
+        prev: list[tuple[int, int, int, int]], rows: slice, cols: slice, block: np.ndarray,
+    ) -> None:
+        key = (rows.start, rows.stop, cols.start, cols.stop)
+        if len(prev) <= len(writes) or prev[len(writes)] != key:
+            M[rows] = 0.0  # the rows held something else last cycle
+        writes.append(key)
+        M[rows, cols] = block
 
     def equality_rows(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Reserve ``k`` zeroed equality rows over ``x`` and return views to fill in place."""
@@ -220,8 +242,7 @@ class QPAssembler:
             self._l[rows] = lower
             self._u[rows] = upper
         elif block.columns is not None:
-            self._C[rows] = 0.0
-            self._C[rows, block.columns] = C
+            self._write_on_slice(self._C, self._in_writes, self._in_prev, rows, block.columns, C)
             self._l[rows] = lower
             self._u[rows] = upper
         else:
@@ -266,15 +287,27 @@ class QPAssembler:
 
     # -------------------------------------------------------------- result
     def problem(self) -> QPProblem:
-        """The assembled problem; its arrays are views of this assembler's buffers."""
-        return QPProblem(
-            H=self.H,
-            g=self.g,
-            A=self._A[: self.n_eq],
-            b=self._b[: self.n_eq],
-            C=self._C[: self.n_in],
-            l=self._l[: self.n_in],
-            u=self._u[: self.n_in],
-            lb=self.lb if self._has_bounds else None,
-            ub=self.ub if self._has_bounds else None,
-        )
+        """The assembled problem; its arrays are views of this assembler's buffers.
+
+        The same object is returned while the row counts and the use of bounds stay the
+        same, so solvers can recognise a problem whose structure did not change.
+        """
+        p = self._problem
+        bounded = self._has_bounds
+        if (
+            p is None or p.A.base is not self._A or p.C.base is not self._C
+            or p.n_eq != self.n_eq or p.n_in != self.n_in or (p.lb is not None) != bounded
+        ):
+            p = QPProblem(
+                H=self.H,
+                g=self.g,
+                A=self._A[: self.n_eq],
+                b=self._b[: self.n_eq],
+                C=self._C[: self.n_in],
+                l=self._l[: self.n_in],
+                u=self._u[: self.n_in],
+                lb=self.lb if bounded else None,
+                ub=self.ub if bounded else None,
+            )
+            self._problem = p
+        return p

@@ -1,0 +1,19 @@
+"""ocra_optim: dense QPs for whole-body control and the solvers that solve them.
+
+The QP (:class:`QPProblem`), what a solve returns (:class:`QPSolution`,
+:class:`SolveStatus`) and the pluggable solver layer (:class:`QPSolver`,
+:func:`get_solver`, :func:`available_solvers`).
+"""
+
+from .problem import QPProblem
+from .solution import QPSolution, SolveStatus
+from .solvers import QPSolver, available_solvers, get_solver
+
+__all__ = [
+    "QPProblem",
+    "QPSolution",
+    "QPSolver",
+    "SolveStatus",
+    "available_solvers",
+    "get_solver",
+]

@@ -1,0 +1,353 @@
+"""The contract every QP backend adapter fulfils.
+
+An adapter turns a :class:`~ocra_optim.problem.QPProblem`
+
+.. math::
+
+    \\min_x \\tfrac12 x^T H x + g^T x \\quad \\text{s.t.} \\quad
+    A x = b, \\quad l \\le C x \\le u, \\quad x_{lb} \\le x \\le x_{ub}
+
+into the form its backend expects, calls the backend, and hands back a
+:class:`~ocra_optim.solution.QPSolution`. The base class does everything that is common to
+all backends, so that every adapter behaves the same way to its callers:
+
+* it screens the problem data first (``check_inputs=True``, the default): a NaN or inf in
+  ``H, g, A, b, C``, a NaN in ``l, u, lb, ub``, or a row with ``l > u`` (bound with
+  ``lb > ub``) gives a failed solution without calling the backend. Backends do not all
+  notice such data on their own: quadprog and DAQP silently ignore a constraint row that
+  contains a NaN and report success, ProxQP iterates until ``max_iter`` (and, given
+  ``lb > ub``, for millions of iterations past it).
+  The screening costs a few microseconds per solve; ``check_inputs=False`` skips it;
+* it times the backend call only (``time.perf_counter`` around it, not around our data
+  conversion), in :attr:`QPSolution.solve_time`;
+* it turns a backend exception, a backend failure flag or a non-finite ``x`` into a
+  :class:`QPSolution` whose status says what happened (:attr:`SolveStatus.FAILED`,
+  :attr:`~SolveStatus.INFEASIBLE` or :attr:`~SolveStatus.MAX_ITER`), whose ``x`` is all NaN
+  and whose ``message`` carries the backend's words. :meth:`QPSolver.solve` never raises
+  because a problem is numerically bad;
+* after a failure it drops the warm start (the next solve starts cold) and, when the failed
+  attempt was warm-started and failed numerically (:attr:`SolveStatus.FAILED`, and for some
+  backends :attr:`SolveStatus.INFEASIBLE`, which they may claim wrongly from a far-away warm
+  start), it retries once from scratch in the same call (``retry_cold=True``);
+* it fills :attr:`QPSolution.primal_residual` (``problem.primal_residual(x)``) and
+  :attr:`QPSolution.objective` for a successful solve.
+
+``H`` must be symmetric (backends read one triangle or the whole matrix; they do not
+symmetrise it for you). Read-only and Fortran-ordered arrays are accepted.
+
+Adapters implement three steps: :meth:`QPSolver._prepare` (copy or convert the problem data
+into the backend's buffers, create or re-create the workspace when the dimensions changed),
+:meth:`QPSolver._call` (the backend call itself, the only timed part) and
+:meth:`QPSolver._unpack` (read the backend's result into ``(x, status, iterations,
+message)``).
+
+Options common to all adapters (keyword-only, each adapter documents which it honours and
+ignores the others, so that a configuration can switch backends by name):
+
+``eps_abs``, ``eps_rel``
+    absolute / relative tolerances (``None``: the adapter's default).
+``max_iter``
+    iteration limit (``None``: the adapter's default).
+``warm_start``
+    reuse the previous solution / active set when the dimensions did not change.
+``check_inputs``
+    screen the data before calling the backend (see above).
+``retry_cold``
+    retry once without warm start when a warm-started solve failed numerically.
+``verbose``
+    let the backend print.
+
+Any other keyword is a backend-specific setting; each adapter says which it accepts and
+raises :class:`~ocra_utils.InvalidValueError` for one it does not know.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+import time
+from collections.abc import Iterable
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ocra_utils import InvalidValueError
+
+from ..problem import QPProblem
+from ..solution import QPSolution, SolveStatus
+
+__all__ = ["Outcome", "QPSolver", "screen_problem", "short_message"]
+
+#: What :meth:`QPSolver._unpack` returns: ``(x, status, iterations, message)``.
+Outcome = tuple["np.ndarray | None", SolveStatus, int, str]
+
+_MAX_MESSAGE = 300
+
+
+def short_message(exc: BaseException) -> str:
+    """``"TypeName: text"`` for ``exc``, cut down to its last lines when it is very long.
+
+    Some backends (ProxQP, through Eigen) put a whole C++ signature in their messages; the
+    useful part (what was wrong, the hint) is at the end.
+    """
+    text = str(exc).strip()
+    if len(text) > _MAX_MESSAGE:
+        lines = [line.strip() for line in text.splitlines() if line.strip()]
+        tail = " ".join(lines[-2:])
+        text = tail if len(tail) <= _MAX_MESSAGE else "..." + tail[-_MAX_MESSAGE:]
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _first_bad(mask: np.ndarray) -> tuple[int, ...]:
+    return tuple(int(i) for i in np.argwhere(mask)[0])
+
+
+def _diagnose_sides(
+    low: np.ndarray | None, high: np.ndarray | None, low_name: str, high_name: str
+) -> tuple[SolveStatus, str]:
+    """The slow path of :func:`screen_problem`: say which entry is wrong."""
+    for vec, name in ((low, low_name), (high, high_name)):
+        if vec is not None and np.isnan(vec).any():
+            i = _first_bad(np.isnan(vec))[0]
+            return SolveStatus.FAILED, f"{name} has a NaN entry at index {i}"
+    if low is not None and (low == np.inf).any():
+        i = _first_bad(low == np.inf)[0]
+        return SolveStatus.INFEASIBLE, f"{low_name}[{i}] = inf: no x satisfies it"
+    if high is not None and (high == -np.inf).any():
+        i = _first_bad(high == -np.inf)[0]
+        return SolveStatus.INFEASIBLE, f"{high_name}[{i}] = -inf: no x satisfies it"
+    assert low is not None and high is not None
+    i = _first_bad(low > high)[0]
+    return (
+        SolveStatus.INFEASIBLE,
+        f"{low_name}[{i}] = {low[i]:g} > {high_name}[{i}] = {high[i]:g}: no x satisfies it",
+    )
+
+
+def _sides_ok(low: np.ndarray | None, high: np.ndarray | None) -> bool:
+    """No NaN, no ``low = +inf``, no ``high = -inf``, ``low <= high``.
+
+    Comparisons and min/max only (no arithmetic that could warn about ``inf - inf``): a NaN
+    fails ``low <= high`` and propagates through max/min.
+    """
+    if low is not None and low.size:
+        if not low.max() < np.inf:
+            return False
+        if high is not None and not bool((low <= high).all()):
+            return False
+    if high is not None and high.size:
+        return bool(high.min() > -np.inf)
+    return True
+
+
+def screen_problem(problem: QPProblem) -> tuple[SolveStatus, str] | None:
+    """Cheap checks of ``problem``'s data; ``None`` if it can be handed to a backend.
+
+    Otherwise ``(status, message)``: :attr:`SolveStatus.FAILED` for a non-finite entry in
+    ``H, g, A, b, C`` or a NaN in ``l, u, lb, ub``; :attr:`SolveStatus.INFEASIBLE` for a row
+    with ``l > u``, ``l = +inf`` or ``u = -inf`` (and the same for ``lb``, ``ub``).
+    About ten numpy reductions, no temporaries but one of size ``n_in`` and one of size ``n``.
+    """
+    p = problem
+    for name in ("H", "g", "A", "b", "C"):
+        arr = getattr(p, name)
+        # A sum is one pass without a temporary; NaN and inf propagate through it.
+        if arr.size and not math.isfinite(arr.sum()):
+            bad = ~np.isfinite(arr)
+            if bad.any():
+                return SolveStatus.FAILED, f"{name} has a non-finite entry at {_first_bad(bad)}"
+    if p.n_in and not _sides_ok(p.l, p.u):
+        return _diagnose_sides(p.l, p.u, "l", "u")
+    if not _sides_ok(p.lb, p.ub):
+        return _diagnose_sides(p.lb, p.ub, "lb", "ub")
+    return None
+
+
+def _positive_or_none(value: float | None, name: str, *, zero_ok: bool = False) -> float | None:
+    if value is None:
+        return None
+    try:
+        val = float(value)
+    except (TypeError, ValueError) as exc:
+        raise InvalidValueError(f"{name}: expected a number, got {value!r}") from exc
+    if not math.isfinite(val) or val < 0.0 or (val == 0.0 and not zero_ok):
+        want = "a finite number >= 0" if zero_ok else "a finite number > 0"
+        raise InvalidValueError(f"{name}: expected {want}, got {value!r}")
+    return val
+
+
+class QPSolver(abc.ABC):
+    """A QP backend behind the common interface (see the module documentation).
+
+    Attributes:
+        name: the name :func:`~ocra_optim.get_solver` knows this solver by.
+        eps_abs, eps_rel, max_iter: the tolerances and iteration limit in use (``None`` when
+            the backend has no such setting or keeps its own default).
+        warm_start, check_inputs, retry_cold, verbose: see the module documentation.
+        settings: the backend-specific settings given to the constructor.
+    """
+
+    name: str = "abstract"
+
+    #: Defaults of the common options for this backend (``None``: not applicable).
+    default_eps_abs: ClassVar[float | None] = None
+    default_eps_rel: ClassVar[float | None] = None
+    default_max_iter: ClassVar[int | None] = None
+    #: Outcomes of a warm-started attempt that are retried once from scratch.
+    _retry_statuses: ClassVar[frozenset[SolveStatus]] = frozenset({SolveStatus.FAILED})
+
+    def __init__(
+        self,
+        *,
+        eps_abs: float | None = None,
+        eps_rel: float | None = None,
+        max_iter: int | None = None,
+        warm_start: bool = True,
+        check_inputs: bool = True,
+        retry_cold: bool = True,
+        verbose: bool = False,
+        **settings: Any,
+    ) -> None:
+        self.eps_abs = _positive_or_none(
+            self.default_eps_abs if eps_abs is None else eps_abs, "eps_abs"
+        )
+        self.eps_rel = _positive_or_none(
+            self.default_eps_rel if eps_rel is None else eps_rel, "eps_rel", zero_ok=True
+        )
+        it = self.default_max_iter if max_iter is None else max_iter
+        if it is not None and (isinstance(it, bool) or not isinstance(it, (int, np.integer))
+                               or it < 1):
+            raise InvalidValueError(f"max_iter: expected an integer >= 1, got {max_iter!r}")
+        self.max_iter = None if it is None else int(it)
+        self.warm_start = bool(warm_start)
+        self.check_inputs = bool(check_inputs)
+        self.retry_cold = bool(retry_cold)
+        self.verbose = bool(verbose)
+        self.settings: dict[str, Any] = dict(settings)
+
+    # ------------------------------------------------------------------ public interface
+
+    def solve(self, problem: QPProblem) -> QPSolution:
+        """Solve ``problem``; never raises because the problem is numerically bad."""
+        n = problem.n
+        if self.check_inputs:
+            found = screen_problem(problem)
+            if found is not None:
+                status, message = found
+                return self._failure(n, status, f"{self.name}: {message}", -1, 0.0)
+        elapsed = 0.0
+        for attempt in range(2):
+            warm = self._is_warm(problem)
+            outcome, spent = self._attempt(problem)
+            elapsed += spent
+            x, status, iterations, message = outcome
+            if status is SolveStatus.SOLVED and (
+                x is None or x.shape != (n,) or not np.isfinite(x).all()
+            ):
+                status = SolveStatus.FAILED
+                message = f"{self.name}: the backend reported success but returned a non-finite x"
+            if status is SolveStatus.SOLVED:
+                assert x is not None
+                residual = problem.primal_residual(x)
+                objective = problem.objective(x)
+                if math.isfinite(objective) and not math.isnan(residual):
+                    return QPSolution(
+                        x=x,
+                        status=status,
+                        iterations=iterations,
+                        primal_residual=residual,
+                        solve_time=elapsed,
+                        objective=objective,
+                    )
+                status = SolveStatus.FAILED
+                message = (f"{self.name}: non-finite objective or residual at the solution "
+                           "(non-finite problem data?)")
+            # Never warm-start from a failed solve (and the workspace may be unusable).
+            self._drop_warm_start()
+            if not (attempt == 0 and warm and self.retry_cold
+                    and status in self._retry_statuses):
+                break
+        return self._failure(n, status, message, iterations, elapsed)
+
+    @abc.abstractmethod
+    def reset(self) -> None:
+        """Forget the workspace and the warm start: the next solve starts from scratch."""
+
+    def __repr__(self) -> str:
+        opts = [f"{key}={getattr(self, key)!r}" for key in ("eps_abs", "eps_rel", "max_iter")
+                if getattr(self, key) is not None]
+        opts.append(f"warm_start={self.warm_start!r}")
+        opts += [f"{key}={val!r}" for key, val in self.settings.items()]
+        return f"{type(self).__name__}({', '.join(opts)})"
+
+    # ------------------------------------------------------------------ adapter interface
+
+    @abc.abstractmethod
+    def _prepare(self, problem: QPProblem) -> None:
+        """Bring ``problem``'s data into the backend's buffers (not timed)."""
+
+    @abc.abstractmethod
+    def _call(self) -> Any:
+        """Call the backend on the prepared data; the only timed step. Returns its raw result."""
+
+    @abc.abstractmethod
+    def _unpack(self, raw: Any) -> Outcome:
+        """Read ``raw`` into ``(x, status, iterations, message)``; ``x`` must be our own copy."""
+
+    def _is_warm(self, problem: QPProblem) -> bool:
+        """Whether the next solve of ``problem`` would start from the previous solution."""
+        return False
+
+    def _drop_warm_start(self) -> None:
+        """Called after every failed attempt; the default forgets everything (:meth:`reset`)."""
+        self.reset()
+
+    def _status_from_exception(self, exc: Exception) -> SolveStatus:
+        """The status a backend exception stands for (default :attr:`SolveStatus.FAILED`)."""
+        return SolveStatus.FAILED
+
+    # ------------------------------------------------------------------ helpers
+
+    def _check_settings(self, known: Iterable[str]) -> None:
+        """Raise :class:`~ocra_utils.InvalidValueError` for a setting not in ``known``."""
+        pool = sorted(known)
+        unknown = [key for key in self.settings if key not in pool]
+        if unknown:
+            expected = ", ".join(pool) if pool else "none"
+            raise InvalidValueError(
+                f"{self.name}: unknown setting(s) {', '.join(map(repr, unknown))}; "
+                f"expected one of the common options (eps_abs, eps_rel, max_iter, warm_start, "
+                f"check_inputs, retry_cold, verbose) or a backend setting: {expected}"
+            )
+
+    def _attempt(self, problem: QPProblem) -> tuple[Outcome, float]:
+        spent = 0.0
+        try:
+            self._prepare(problem)
+            start = time.perf_counter()
+            try:
+                raw = self._call()
+            finally:
+                spent = time.perf_counter() - start
+            return self._unpack(raw), spent
+        except Exception as exc:  # a backend may raise anything; we report it, never re-raise
+            status = self._status_from_exception(exc)
+            return (None, status, -1, f"{self.name}: {short_message(exc)}"), spent
+
+    def _failure(
+        self, n: int, status: SolveStatus, message: str, iterations: int, elapsed: float
+    ) -> QPSolution:
+        return QPSolution(
+            x=np.full(n, np.nan),
+            status=status,
+            iterations=iterations,
+            primal_residual=float("inf"),
+            solve_time=elapsed,
+            objective=float("nan"),
+            message=message,
+        )
+
+
+def same_data(buffer: np.ndarray | None, data: np.ndarray) -> bool:
+    """Whether ``buffer`` holds exactly ``data`` (same shape, same values)."""
+    return buffer is not None and buffer.shape == data.shape and bool((buffer == data).all())

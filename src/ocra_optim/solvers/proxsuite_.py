@@ -1,0 +1,184 @@
+"""ProxQP (proxsuite): a primal-dual proximal augmented Lagrangian method, dense backend.
+
+Backend form (``proxsuite.proxqp.dense.QP(n, n_eq, n_in, box_constraints)``)::
+
+    min 1/2 x^T H x + g^T x   s.t.   A x = b,   l <= C x <= u,   l_box <= x <= u_box
+
+which is our form one to one: ``H, g, A, b, C, l, u`` go in unchanged, ``lb``/``ub`` as the
+box (the box is enabled only when ``lb`` or ``ub`` is given; a missing side is ``-inf`` /
+``+inf``). Infinite entries of ``l, u`` are allowed.
+
+Workspace and warm start: the ``QP`` object is created and initialized (``init``) on the
+first solve and again whenever ``n``, ``n_eq``, ``n_in`` or the presence of bounds changes. While
+they do not, each solve is ``update()`` + ``solve()``; with ``warm_start=True`` (default)
+ProxQP starts from the previous primal and dual solution
+(``InitialGuess.WARM_START_WITH_PREVIOUS_RESULT``), which on a control loop takes a few
+iterations instead of tens. ``H``, ``A`` and ``C`` are handed to ``update`` only when they
+changed since the previous call (a changed matrix costs a refactorization); vectors always.
+The preconditioner is computed at ``init`` and kept (setting ``update_preconditioner=True``
+recomputes it at every update). With ``warm_start=False`` each solve starts from the
+equality-constrained initial guess. A warm-started solve that ends ``PRIMAL_INFEASIBLE`` is
+retried once cold in the same call (a safety net: see ``eps_primal_inf`` below).
+
+Options: ``eps_abs`` (default here 1e-9, ProxQP's own 1e-5) and ``eps_rel`` (default here
+1e-12, ProxQP's own 0): ProxQP stops when the primal and the dual residuals are below
+``eps_abs + eps_rel * (norm of the terms)``. The small relative part keeps the tolerance
+reachable when the data are large (a reduced-formulation Hessian with large task weights
+has a norm of 1e6 or more, where an absolute 1e-9 is below the rounding floor and ProxQP
+would run to ``max_iter``). Note that a dual residual ``eps`` leaves an error of about
+``eps / lambda_min(H)`` on ``x`` along directions of low curvature: with a 1e-6
+regularisation, ProxQP's ``x`` may differ from quadprog's by 1e-4 while the objectives
+agree to 1e-11. ``max_iter`` (default here 1000, ProxQP's own 10000): on an infeasible
+problem dense ProxQP often runs to the limit instead of certifying infeasibility, at some
+0.1 ms per iteration for a whole-body QP. Any attribute of ``proxsuite.proxqp.Settings``
+(``verbose``, ``eps_primal_inf``, ``check_duality_gap``...) is a backend setting. ProxQP
+accepts a semidefinite ``H``. ``eps_primal_inf`` defaults here to 1e-8 (ProxQP's own 1e-4):
+ProxQP's infeasibility test is absolute, and with 1e-4 it declares small-scale feasible
+problems (data scaled by 1e-2) infeasible, and now and then a problem warm-started from the
+solution of an unrelated one; true infeasibility of equalities is still certified in a few
+iterations.
+
+Statuses: ``PROXQP_SOLVED`` gives :attr:`SolveStatus.SOLVED`; ``PROXQP_PRIMAL_INFEASIBLE``
+and ``PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE`` (the closest feasible point of an infeasible
+problem) :attr:`~SolveStatus.INFEASIBLE`; ``PROXQP_MAX_ITER_REACHED``
+:attr:`~SolveStatus.MAX_ITER`; ``PROXQP_DUAL_INFEASIBLE`` (unbounded below) and
+``PROXQP_NOT_RUN`` :attr:`~SolveStatus.FAILED`. Iterations are ``results.info.iter``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+from proxsuite import proxqp
+
+from ..problem import QPProblem
+from ..solution import SolveStatus
+from .base import Outcome, QPSolver, same_data
+
+__all__ = ["ProxsuiteSolver"]
+
+_OUT = proxqp.QPSolverOutput
+_STATUS = {
+    _OUT.PROXQP_SOLVED: SolveStatus.SOLVED,
+    _OUT.PROXQP_PRIMAL_INFEASIBLE: SolveStatus.INFEASIBLE,
+    _OUT.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE: SolveStatus.INFEASIBLE,
+    _OUT.PROXQP_MAX_ITER_REACHED: SolveStatus.MAX_ITER,
+    _OUT.PROXQP_DUAL_INFEASIBLE: SolveStatus.FAILED,
+    _OUT.PROXQP_NOT_RUN: SolveStatus.FAILED,
+}
+_SETTING_NAMES = frozenset(k for k in dir(proxqp.Settings) if not k.startswith("_"))
+#: Backend settings that differ from ProxQP's defaults unless given (see the module doc).
+DEFAULT_SETTINGS = {"eps_primal_inf": 1e-8}
+
+
+class ProxsuiteSolver(QPSolver):
+    """ProxQP (dense) behind the :class:`QPSolver` interface (see the module documentation)."""
+
+    name: str = "proxsuite"
+    default_eps_abs: ClassVar[float | None] = 1e-9
+    default_eps_rel: ClassVar[float | None] = 1e-12
+    default_max_iter: ClassVar[int | None] = 1000
+    # Warm-started from a far-away solution (same dimensions, unrelated data), ProxQP with its
+    # default eps_primal_inf claims primal infeasibility now and then; a cold retry settles it.
+    _retry_statuses: ClassVar[frozenset[SolveStatus]] = frozenset(
+        {SolveStatus.FAILED, SolveStatus.INFEASIBLE}
+    )
+
+    def __init__(self, **options: Any) -> None:
+        super().__init__(**options)
+        self._check_settings(_SETTING_NAMES)
+        self._update_preconditioner = bool(self.settings.get("update_preconditioner", False))
+        self._qp: Any = None
+        self._key: tuple[int, int, int, bool] | None = None
+        self._args: dict[str, Any] = {}
+        self._init_needed = True
+
+    def reset(self) -> None:
+        self._qp = None
+        self._key = None
+
+    def _is_warm(self, problem: QPProblem) -> bool:
+        return self.warm_start and self._qp is not None and self._key == self._key_of(problem)
+
+    @staticmethod
+    def _key_of(p: QPProblem) -> tuple[int, int, int, bool]:
+        return (p.n, p.n_eq, p.n_in, p.lb is not None or p.ub is not None)
+
+    def _create(self, key: tuple[int, int, int, bool]) -> None:
+        n, n_eq, n_in, box = key
+        qp = proxqp.dense.QP(n, n_eq, n_in, box)
+        s = qp.settings
+        s.eps_abs = self.eps_abs
+        s.eps_rel = self.eps_rel
+        s.max_iter = self.max_iter
+        s.verbose = self.verbose
+        s.initial_guess = (
+            proxqp.WARM_START_WITH_PREVIOUS_RESULT
+            if self.warm_start
+            else proxqp.EQUALITY_CONSTRAINED_INITIAL_GUESS
+        )
+        for key_, value in {**DEFAULT_SETTINGS, **self.settings}.items():
+            setattr(s, key_, value)
+        self._qp = qp
+        self._key = key
+        self._init_needed = True
+        # Our copies of the matrices: what the backend was last given, to detect changes.
+        self._H = np.zeros((n, n))
+        self._A = np.zeros((n_eq, n))
+        self._C = np.zeros((n_in, n))
+        self._lbox = np.full(n, -np.inf) if box else None
+        self._ubox = np.full(n, np.inf) if box else None
+
+    def _prepare(self, problem: QPProblem) -> None:
+        p = problem
+        key = self._key_of(p)
+        if key != self._key or self._qp is None:
+            self._create(key)
+        fresh = self._init_needed
+        args: dict[str, Any] = {"H": None, "g": p.g, "A": None, "b": None,
+                                "C": None, "l": None, "u": None}
+        if fresh or not same_data(self._H, p.H):
+            np.copyto(self._H, p.H)
+            args["H"] = self._H
+        if p.n_eq:
+            if fresh or not same_data(self._A, p.A):
+                np.copyto(self._A, p.A)
+                args["A"] = self._A
+            args["b"] = p.b
+        if p.n_in:
+            if fresh or not same_data(self._C, p.C):
+                np.copyto(self._C, p.C)
+                args["C"] = self._C
+            args["l"] = p.l
+            args["u"] = p.u
+        if self._lbox is not None and self._ubox is not None:
+            if p.lb is not None:
+                np.copyto(self._lbox, p.lb)
+            else:
+                self._lbox.fill(-np.inf)
+            if p.ub is not None:
+                np.copyto(self._ubox, p.ub)
+            else:
+                self._ubox.fill(np.inf)
+            args["l_box"] = self._lbox
+            args["u_box"] = self._ubox
+        self._args = args
+
+    def _call(self) -> Any:
+        qp = self._qp
+        if self._init_needed:
+            qp.init(**self._args)
+            self._init_needed = False
+        else:
+            qp.update(**self._args, update_preconditioner=self._update_preconditioner)
+        qp.solve()
+        return qp.results
+
+    def _unpack(self, raw: Any) -> Outcome:
+        info = raw.info
+        status = _STATUS.get(info.status, SolveStatus.FAILED)
+        iterations = int(info.iter)
+        if status is SolveStatus.SOLVED:
+            return np.array(raw.x, dtype=float), status, iterations, ""  # raw.x is a view
+        return None, status, iterations, f"proxsuite: {info.status.name}"
