@@ -15,6 +15,10 @@ Conventions (see ``docs/conventions.md``):
 nonlinear effects ``h``, joint Jacobians, centre of mass with its Jacobian and drift, and the
 placement, Jacobian, velocity and drift of every frame a task asked to track. Accessors then
 only read cached arrays.
+
+The attributes ``M``, ``h``, ``Minv``, ``com``, ``com_velocity``, ``com_drift`` and ``Jcom``
+are views of Pinocchio's data, refreshed in place by every update: read them, copy them to
+keep them, never write to them. The ``position``/``jacobian``/... accessors return copies.
 """
 
 from __future__ import annotations
@@ -125,6 +129,8 @@ class RobotModel:
             return out
 
         self.tau_max = clean(model.effortLimit[self._v_idx])
+        self.tau_max.flags.writeable = False
+        self._has_tau_limits = bool(np.isfinite(self.tau_max).any())
         self.v_max = clean(model.velocityLimit[self._v_idx])
         self.q_min = np.full(self.na, -np.inf)
         self.q_max = np.full(self.na, np.inf)
@@ -151,15 +157,21 @@ class RobotModel:
         self.q = pin.neutral(model)
         self.v = np.zeros(nv)
         self._zero_a = np.zeros(nv)
-        self.M = np.zeros((nv, nv))
-        self.h = np.zeros(nv)
-        self.com = np.zeros(3)
-        self.com_velocity = np.zeros(3)
-        self.com_drift = np.zeros(3)
-        self.Jcom = np.zeros((3, nv))
+        # Views into Pinocchio's data (eigenpy exposes its members by reference): every
+        # update refreshes them in place, without copies. M is symmetrised in place.
+        data = self.data
+        pin.computeAllTerms(model, data, self.q, self.v)
+        pin.centerOfMass(model, data, self.q, self.v, self._zero_a, False)
+        self.M = data.M
+        self.h = data.nle
+        self.com = data.com[0]
+        self.com_velocity = data.vcom[0]
+        self.com_drift = data.acom[0]
+        self.Jcom = data.Jcom
         self.need_minv = False
         self._minv_valid = False
-        self.Minv = np.zeros((nv, nv))
+        pin.computeMinverse(model, data, self.q)
+        self.Minv = data.Minv
         # Pinocchio fills only the upper triangle of M and Minv: flat indices to mirror it
         il = np.tril_indices(nv, -1)
         self._lower_flat = np.ravel_multi_index(il, (nv, nv))
@@ -211,11 +223,23 @@ class RobotModel:
             raise UnknownFrameError(str(frame), self.frame_names, f"in robot {self.name!r}")
         return self.model.getFrameId(frame)
 
+    @property
+    def has_torque_limits(self) -> bool:
+        """Whether any joint has a finite torque limit."""
+        return self._has_tau_limits
+
     def set_torque_limit(self, joint: str, tau_max: float) -> None:
-        """Symmetric torque limit ``|tau| <= tau_max`` [Nm] for one joint."""
+        """Symmetric torque limit ``|tau| <= tau_max`` [Nm] for one joint (``inf``: none).
+
+        ``tau_max`` itself is read-only: limits change through this method only.
+        """
         if not tau_max > 0:
             raise InvalidValueError(f"torque limit of {joint!r}: expected > 0, got {tau_max}")
-        self.tau_max[self.joint_index(joint)] = float(tau_max)
+        i = self.joint_index(joint)
+        self.tau_max.flags.writeable = True
+        self.tau_max[i] = float(tau_max)
+        self.tau_max.flags.writeable = False
+        self._has_tau_limits = bool(np.isfinite(self.tau_max).any())
 
     def set_velocity_limit(self, joint: str, v_max: float) -> None:
         """Symmetric velocity limit ``|v| <= v_max`` for one joint."""
@@ -273,16 +297,10 @@ class RobotModel:
             quat /= math.sqrt(float(quat @ quat))
         q = self.q
         pin.computeAllTerms(model, data, q, v)  # FK(pos, vel), crba, nle, J, com, vcom, Jcom
-        self.M[:] = data.M
         self._symmetrize(self.M)
-        self.h[:] = data.nle
-        self.com[:] = data.com[0]
-        self.com_velocity[:] = data.vcom[0]
-        self.Jcom[:] = data.Jcom
         # second-order kinematics at dv = 0 gives the drifts Jdot v
         pin.forwardKinematics(model, data, q, v, self._zero_a)
         pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
-        self.com_drift[:] = data.acom[0]
         for cache in self._frame_list:
             self._update_frame(cache)
         self._minv_valid = False
@@ -348,7 +366,6 @@ class RobotModel:
         """
         if not self._minv_valid:
             pin.computeMinverse(self.model, self.data, self.q)
-            self.Minv[:] = self.data.Minv
             self._symmetrize(self.Minv)
             self._minv_valid = True
         return self.Minv

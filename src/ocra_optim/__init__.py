@@ -7,13 +7,18 @@ The QP (:class:`QPProblem`), what a solve returns (:class:`QPSolution`,
 
 from .problem import QPProblem
 from .solution import QPSolution, SolveStatus
-from .solvers import QPSolver, available_solvers, get_solver
+from .assembly import BlockMap, QPAssembler, VariableLayout
+from .solvers import QPSolver, WorkingSetSolver, available_solvers, get_solver
 
 __all__ = [
+    "BlockMap",
+    "QPAssembler",
     "QPProblem",
     "QPSolution",
     "QPSolver",
     "SolveStatus",
+    "VariableLayout",
+    "WorkingSetSolver",
     "available_solvers",
     "get_solver",
 ]

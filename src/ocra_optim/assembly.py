@@ -195,7 +195,7 @@ class QPAssembler:
             self.g += WT.T @ t
 
     def add_equality(self, block: BlockMap | None, A: np.ndarray, b: np.ndarray) -> slice:
-        """Add rows ``A x_B = b`` (``block=None``: ``A`` is already over ``x``). Returns their rows."""
+        """Add rows ``A x_B = b`` (``block=None``: ``A`` is over ``x``); returns their rows."""
         k = A.shape[0]
         self._reserve_eq(self.n_eq + k)
         rows = slice(self.n_eq, self.n_eq + k)

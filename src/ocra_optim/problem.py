@@ -79,20 +79,32 @@ class QPProblem:
                 raise ShapeError(f"QPProblem.{name}: expected shape {want}, got {got}")
 
     def objective(self, x: np.ndarray) -> float:
-        """The cost ``0.5 x^T H x + g^T x``."""
-        return float(0.5 * x @ self.H @ x + self.g @ x)
+        """The cost ``0.5 x^T H x + g^T x`` (NaN if the data hold NaN)."""
+        return float(0.5 * (x @ (self.H @ x)) + self.g @ x)
 
     def primal_residual(self, x: np.ndarray) -> float:
-        """Largest violation of any equality, inequality or bound at ``x`` (0 if feasible)."""
-        worst = 0.0
+        """Largest violation of any equality, inequality or bound at ``x`` (0 if feasible).
+
+        NaN when the data or ``x`` hold NaN: a NaN row that a backend silently skipped shows
+        up here instead of passing as satisfied.
+        """
+        parts = []
         if self.n_eq:
-            worst = max(worst, float(np.max(np.abs(self.A @ x - self.b))))
+            r = self.A @ x
+            r -= self.b
+            parts.append(np.abs(r, out=r).max())
         if self.n_in:
             cx = self.C @ x
-            worst = max(worst, float(np.max(self.l - cx, initial=0.0)))
-            worst = max(worst, float(np.max(cx - self.u, initial=0.0)))
+            parts.append((self.l - cx).max())
+            parts.append((cx - self.u).max())
         if self.lb is not None:
-            worst = max(worst, float(np.max(self.lb - x, initial=0.0)))
+            parts.append((self.lb - x).max())
         if self.ub is not None:
-            worst = max(worst, float(np.max(x - self.ub, initial=0.0)))
+            parts.append((x - self.ub).max())
+        worst = 0.0
+        for value in parts:
+            if value != value:  # NaN
+                return float("nan")
+            if value > worst:
+                worst = float(value)
         return worst

@@ -86,6 +86,9 @@ def test_standing_forces_carry_the_weight(icub):
 
 
 SOLVERS = [s for s in ("quadprog", "proxsuite", "daqp") if s in available_solvers()]
+# the Hessian's smallest eigenvalue is the regularisation (1e-6): an iterative solver needs a
+# tight tolerance for x (not only the cost) to agree with the active-set ones to 1e-6
+TIGHT = {"proxsuite": {"eps_abs": 1e-12, "eps_rel": 0.0}}
 
 
 @pytest.mark.parametrize("solver", SOLVERS)
@@ -95,7 +98,8 @@ def test_each_backend_gives_the_same_torques(icub, solver, formulation):
     q, v = random_state(icub, rng, spread=0.1, speed=0.2)
     icub.update(q, v)
     ref = icub_standing(icub, solver="quadprog", formulation="reduced")
-    other = icub_standing(icub, solver=solver, formulation=formulation)
+    other = icub_standing(icub, solver=solver, formulation=formulation,
+                          solver_options=TIGHT.get(solver))
     perturb_targets(ref, icub, rng)
     for name in ("com", "r_hand", "l_hand"):
         other.get_task(name).set_desired(ref.get_task(name).desired_position)
@@ -191,7 +195,7 @@ def test_switch_solver_and_formulation_by_name(icub):
     ctrl = icub_standing(icub)
     tau = ctrl.compute().tau
     for solver in SOLVERS:
-        ctrl.set_solver(solver)
+        ctrl.set_solver(solver, **TIGHT.get(solver, {}))
         for formulation in ("full", "reduced"):
             ctrl.formulation = formulation
             np.testing.assert_allclose(ctrl.compute().tau, tau, atol=1e-6)

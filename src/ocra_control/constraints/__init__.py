@@ -1,5 +1,5 @@
 """Constraints of the whole-body QP besides the equations of motion and the contacts."""
 
-from .limits import JointLimits, JointVelocityLimits, TorqueLimits, combine_bounds
+from .limits import AccelerationBounds, JointLimits, JointVelocityLimits, TorqueLimits
 
-__all__ = ["JointLimits", "JointVelocityLimits", "TorqueLimits", "combine_bounds"]
+__all__ = ["AccelerationBounds", "JointLimits", "JointVelocityLimits", "TorqueLimits"]

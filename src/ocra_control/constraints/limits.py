@@ -58,19 +58,6 @@ class JointLimits:
         if not (math.isfinite(self.horizon) and self.horizon > 0):
             raise InvalidValueError(f"joint limit horizon: expected > 0 [s], got {self.horizon}")
 
-    def bounds(
-        self, q: np.ndarray, v: np.ndarray, q_min: np.ndarray, q_max: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Acceleration bounds of the actuated joints [rad/s^2]."""
-        h = self.horizon
-        k = 2.0 / (h * h)
-        ahead = q + v * h
-        lo = q_min - ahead
-        lo *= k
-        hi = q_max - ahead
-        hi *= k
-        return lo, hi
-
 
 @dataclass
 class JointVelocityLimits:
@@ -79,33 +66,60 @@ class JointVelocityLimits:
     enabled: bool = True
     horizon: float | None = None
 
-    def bounds(
-        self, v: np.ndarray, v_max: np.ndarray, dt: float
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Acceleration bounds of the actuated joints [rad/s^2]."""
-        h = self.horizon if self.horizon is not None else dt
-        if not (math.isfinite(h) and h > 0):
-            raise InvalidValueError(f"velocity limit horizon: expected > 0 [s], got {h}")
-        lo = -v_max - v
-        lo /= h
-        hi = v_max - v
-        hi /= h
-        return lo, hi
 
+class AccelerationBounds:
+    """Bounds on the actuated accelerations from the enabled position and velocity limits.
 
-def combine_bounds(
-    lower: list[np.ndarray], upper: list[np.ndarray], priority_last: bool = True
-) -> tuple[np.ndarray, np.ndarray]:
-    """Intersect several bound pairs; where empty, the last pair wins (see module docs)."""
-    lo, hi = lower[0], upper[0]
-    if len(lower) == 1:
+    Evaluated every cycle into preallocated arrays (a dozen vector operations). Where the
+    two limits contradict each other the velocity bound wins (see the module docstring).
+    """
+
+    def __init__(self, na: int) -> None:
+        self.lower = np.zeros(na)
+        self.upper = np.zeros(na)
+        self._a = np.zeros(na)
+        self._b = np.zeros(na)
+
+    def evaluate(
+        self,
+        position: JointLimits,
+        velocity: JointVelocityLimits,
+        q: np.ndarray,
+        v: np.ndarray,
+        q_min: np.ndarray,
+        q_max: np.ndarray,
+        v_max: np.ndarray,
+        dt: float,
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(lower, upper)`` [rad/s^2], or ``None`` when both limits are off."""
+        lo, hi, a, b = self.lower, self.upper, self._a, self._b
+        if not (position.enabled or velocity.enabled):
+            return None
+        if position.enabled:
+            h = position.horizon
+            k = 2.0 / (h * h)
+            np.multiply(v, h, out=a)  # a = q + v h, the position reached at constant speed
+            a += q
+            np.subtract(q_min, a, out=lo)
+            lo *= k
+            np.subtract(q_max, a, out=hi)
+            hi *= k
+        if velocity.enabled:
+            hv = velocity.horizon if velocity.horizon is not None else dt
+            if not (math.isfinite(hv) and hv > 0):
+                raise InvalidValueError(f"velocity limit horizon: expected > 0 [s], got {hv}")
+            np.add(v, v_max, out=a)  # lower: (-v_max - v) / hv
+            a *= -1.0 / hv
+            np.subtract(v_max, v, out=b)  # upper: (v_max - v) / hv
+            b *= 1.0 / hv
+            if not position.enabled:
+                lo[:] = a
+                hi[:] = b
+                return lo, hi
+            if (a > hi).any() or (b < lo).any():  # contradiction: the velocity bound wins
+                bad = (a > hi) | (b < lo)
+                lo[bad] = a[bad]
+                hi[bad] = b[bad]
+            np.maximum(lo, a, out=lo)
+            np.minimum(hi, b, out=hi)
         return lo, hi
-    lo, hi = lo.copy(), hi.copy()
-    for a, b in zip(lower[1:], upper[1:], strict=True):
-        np.maximum(lo, a, out=lo)
-        np.minimum(hi, b, out=hi)
-    empty = lo > hi
-    if priority_last and np.any(empty):
-        lo[empty] = lower[-1][empty]
-        hi[empty] = upper[-1][empty]
-    return lo, hi

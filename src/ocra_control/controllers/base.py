@@ -43,7 +43,12 @@ from ocra_utils import (
     UnknownTaskError,
 )
 
-from ..constraints.limits import JointLimits, JointVelocityLimits, TorqueLimits, combine_bounds
+from ..constraints.limits import (
+    AccelerationBounds,
+    JointLimits,
+    JointVelocityLimits,
+    TorqueLimits,
+)
 from ..contacts.base import Contact
 from ..formulation import Formulation, FormulationMaps
 from ..model import RobotModel
@@ -57,10 +62,20 @@ __all__ = ["WholeBodyController"]
 _DEFAULT_REG = {"dv": 1e-6, "tau": 1e-6, "f": 1e-5}
 
 
-def _get_solver(name: str, options: Mapping[str, Any] | None) -> Any:
-    from ocra_optim import get_solver
+def _get_solver(name: str, options: Mapping[str, Any] | None, screen: bool = True) -> Any:
+    """A solver for the control loop.
 
-    return get_solver(name, **dict(options or {}))
+    Unless told otherwise it skips the solver layer's screening of the problem data: every
+    input of the QP was validated when it was set (states, targets, gains), and the
+    solution is checked anyway (a NaN anywhere in the data makes the primal residual or the
+    objective NaN, which fails the solve), so the screening would only cost time.
+    """
+    from ocra_optim import WorkingSetSolver, get_solver
+
+    opts = {"check_inputs": False}
+    opts.update(options or {})
+    solver = get_solver(name, **opts)
+    return WorkingSetSolver(solver) if screen else solver
 
 
 class WholeBodyController(abc.ABC):
@@ -76,6 +91,9 @@ class WholeBodyController(abc.ABC):
         joint_limit_horizon: the horizon ``h`` of the position-limit bound [s].
         regularization: overrides of ``{"dv": ..., "tau": ..., "f": ...}``.
         solver_options: keyword options passed to the solver adapter.
+        screen_inequalities: solve with the inequality rows active at the last cycle and
+            verify the others (exact, see :class:`ocra_optim.WorkingSetSolver`); much
+            cheaper when few of the many friction and limit rows are active.
     """
 
     def __init__(
@@ -91,6 +109,7 @@ class WholeBodyController(abc.ABC):
         joint_limit_horizon: float = 0.1,
         regularization: Mapping[str, float] | None = None,
         solver_options: Mapping[str, Any] | None = None,
+        screen_inequalities: bool = True,
     ) -> None:
         if not isinstance(model, RobotModel):
             raise ModelError(f"expected a RobotModel, got {type(model).__name__}")
@@ -112,8 +131,10 @@ class WholeBodyController(abc.ABC):
                 raise InvalidValueError(f"regularization[{key!r}]: expected >= 0, got {value}")
             self.regularization[key] = float(value)
         self._solver_options = dict(solver_options or {})
+        self.screen_inequalities = bool(screen_inequalities)
         self.solver_name = solver
-        self.solver = _get_solver(solver, self._solver_options)
+        self.solver = _get_solver(solver, self._solver_options, self.screen_inequalities)
+        self._accel_bounds = AccelerationBounds(model.na)
         self._tasks: dict[str, Task] = {}
         self._dirty = True
         self._last_tau: np.ndarray | None = None
@@ -134,7 +155,7 @@ class WholeBodyController(abc.ABC):
 
     def set_solver(self, name: str, **options: Any) -> None:
         """Switch the QP backend by name (options as for :func:`ocra_optim.get_solver`)."""
-        self.solver = _get_solver(name, options)
+        self.solver = _get_solver(name, options, self.screen_inequalities)
         self.solver_name = name
         self._solver_options = dict(options)
         self._solvers_changed()
@@ -292,20 +313,10 @@ class WholeBodyController(abc.ABC):
     def _joint_bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Acceleration bounds of the actuated joints from the enabled limits, or None."""
         model = self.model
-        lows, highs = [], []
-        if self.joint_limits.enabled:
-            lo, hi = self.joint_limits.bounds(
-                model.joint_positions(), model.joint_velocities(), model.q_min, model.q_max
-            )
-            lows.append(lo)
-            highs.append(hi)
-        if self.velocity_limits.enabled:
-            lo, hi = self.velocity_limits.bounds(model.joint_velocities(), model.v_max, self.dt)
-            lows.append(lo)
-            highs.append(hi)
-        if not lows:
-            return None
-        return combine_bounds(lows, highs)
+        return self._accel_bounds.evaluate(
+            self.joint_limits, self.velocity_limits, model.joint_positions(),
+            model.joint_velocities(), model.q_min, model.q_max, model.v_max, self.dt,
+        )
 
     def assemble_constraints(self, asm: QPAssembler) -> None:
         """Add every hard constraint of the current cycle to ``asm`` (after ``begin``)."""
@@ -315,7 +326,7 @@ class WholeBodyController(abc.ABC):
             asm.add_equality(maps.dv, self._hard.A, self._hard.r)
         if self._F.shape[0]:
             asm.add_inequality(maps.f, self._F, self._F_lo, self._F_hi)
-        if self.torque_limits.enabled and np.any(np.isfinite(model.tau_max)):
+        if self.torque_limits.enabled and model.has_torque_limits:
             lo, hi = self.torque_limits.bounds(model.tau_max)
             asm.add_bounds(maps.tau, lo, hi)
         bounds = self._joint_bounds()

@@ -216,7 +216,7 @@ class MotionTask(Task):
         self.drift = np.zeros(0)
         self.e = np.zeros(0)
         self.de = np.zeros(0)
-        self.a_ref = np.zeros(0)
+        self._a_ref = np.zeros(0)
 
     @staticmethod
     def _default_kd(kp: float | np.ndarray) -> float | np.ndarray:
@@ -227,8 +227,8 @@ class MotionTask(Task):
         self.drift = np.zeros(self.dim)
         self.e = np.zeros(self.dim)
         self.de = np.zeros(self.dim)
-        if self.a_ref.shape != (self.dim,):
-            self.a_ref = np.zeros(self.dim)
+        if self._a_ref.shape != (self.dim,):
+            self._a_ref = np.zeros(self.dim)
         for nm, g in (("kp", self._kp), ("kd", self._kd)):
             if isinstance(g, np.ndarray) and g.shape != (self.dim,):
                 raise ShapeError(
@@ -271,8 +271,18 @@ class MotionTask(Task):
         r = self.r
         np.multiply(self.e, self._kp, out=r)
         r += self._kd * self.de
-        r += self.a_ref
+        if self._a_ref.any():
+            r += self._a_ref
         r -= self.drift
+
+    @property
+    def a_ref(self) -> np.ndarray:
+        """Feed-forward acceleration of the desired state (task rows)."""
+        return self._a_ref
+
+    @a_ref.setter
+    def a_ref(self, value: np.ndarray) -> None:
+        self._a_ref = np.asarray(value, dtype=float)
 
     @property
     def jacobian(self) -> np.ndarray:

@@ -76,6 +76,7 @@ class _FrameTask(MotionTask):
             )
             self.offset_rotation = np.eye(3)
         self._has_rot_offset = not np.allclose(self.offset_rotation, np.eye(3))
+        self._has_offset = bool(np.any(self.offset != 0.0))
         self._cache = None
         self._v_des6 = np.zeros(6)
         self._a_des6 = np.zeros(6)
@@ -164,18 +165,22 @@ class PositionTask(_FrameTask):
 
     def _compute(self) -> None:
         c = self._cache
-        p, r = self._point()
+        if self._has_offset:
+            p, r = self._point()
+            v_p, a_p = point_terms(c.J, c.velocity, c.drift, r, self._J3)
+            J3 = self._J3
+        else:  # the frame origin itself
+            p, v_p, a_p, J3 = c.p, c.velocity[:3], c.drift[:3], c.J[:3]
         if self._p_des is None:
             self._p_des = p.copy()
-        v_p, a_p = point_terms(c.J, c.velocity, c.drift, r, self._J3)
         if self._all:
-            self.A[:] = self._J3
+            self.A[:] = J3
             self.drift[:] = a_p
             np.subtract(self._p_des, p, out=self.e)
             np.subtract(self._v_des, v_p, out=self.de)
         else:
             ax = self.axes
-            self.A[:] = self._J3[ax]
+            self.A[:] = J3[ax]
             self.drift[:] = a_p[ax]
             self.e[:] = (self._p_des - p)[ax]
             self.de[:] = (self._v_des - v_p)[ax]

@@ -50,7 +50,12 @@ class _PostureTask(MotionTask):
         self.joints = tuple(joints)
         self._qi = np.array(qi, dtype=int)
         self._vi = np.array(idx, dtype=int) + model.base_dofs
-        self._contiguous = bool(np.all(np.diff(self._vi) == 1)) if len(idx) else False
+        contiguous = len(idx) > 0 and bool(
+            np.all(np.diff(self._vi) == 1) and np.all(np.diff(self._qi) == 1)
+        )
+        # slices read faster than index arrays on the per-cycle path
+        self._qsel = slice(qi[0], qi[-1] + 1) if contiguous else self._qi
+        self._vsel = slice(int(self._vi[0]), int(self._vi[-1]) + 1) if contiguous else self._vi
         return len(idx)
 
     def attach(self, A: np.ndarray, r: np.ndarray, w: np.ndarray) -> None:
@@ -98,12 +103,11 @@ class _PostureTask(MotionTask):
 
     def _compute(self) -> None:
         model = self.model
-        q = model.q[self._qi]
+        q = model.q[self._qsel]
         if self._q_des is None:
             self._q_des = q.copy()  # hold the posture it had when it started
         np.subtract(self._q_des, q, out=self.e)
-        vi = self._vi
-        vj = model.v[vi[0] : vi[-1] + 1] if self._contiguous else model.v[vi]
+        vj = model.v[self._vsel]
         if self._v_des is None:
             np.negative(vj, out=self.de)
         else:

@@ -15,6 +15,7 @@ from typing import Any
 
 from .base import QPSolver, screen_problem
 from .registry import available_solvers, get_solver
+from .working_set import WorkingSetSolver
 
 __all__ = [
     "DaqpSolver",
@@ -22,6 +23,7 @@ __all__ = [
     "QPSolver",
     "QpsolversSolver",
     "QuadprogSolver",
+    "WorkingSetSolver",
     "available_solvers",
     "get_solver",
     "screen_problem",

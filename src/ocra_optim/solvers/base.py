@@ -224,6 +224,9 @@ class QPSolver(abc.ABC):
         self.retry_cold = bool(retry_cold)
         self.verbose = bool(verbose)
         self.settings: dict[str, Any] = dict(settings)
+        #: compute :attr:`QPSolution.primal_residual` (a wrapper that checks the solution
+        #: itself turns it off; the objective still catches NaN data then).
+        self.compute_residual = True
 
     # ------------------------------------------------------------------ public interface
 
@@ -248,7 +251,7 @@ class QPSolver(abc.ABC):
                 message = f"{self.name}: the backend reported success but returned a non-finite x"
             if status is SolveStatus.SOLVED:
                 assert x is not None
-                residual = problem.primal_residual(x)
+                residual = problem.primal_residual(x) if self.compute_residual else 0.0
                 objective = problem.objective(x)
                 if math.isfinite(objective) and not math.isnan(residual):
                     return QPSolution(
