@@ -41,3 +41,8 @@ def random_state(model, rng: np.random.Generator, spread: float = 0.3, speed: fl
     q[first:] = np.clip(q[first:], lo[first:] + 1e-3, hi[first:] - 1e-3)
     v = rng.normal(scale=speed, size=model.nv)
     return q, v
+
+
+def pytest_collection_modifyitems(config, items):
+    """Fast tests first, the slow (closed-loop, end-to-end) ones after."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is not None)

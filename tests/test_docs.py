@@ -1,0 +1,27 @@
+"""The code in the docs runs and does what the text says."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+
+
+def _python_blocks(path: Path) -> list[str]:
+    return re.findall(r"```python\n(.*?)```", path.read_text(), flags=re.S)
+
+
+@pytest.mark.slow
+def test_tutorial_runs(capsys):
+    (code,) = _python_blocks(DOCS / "tutorial.md")
+    lines = [line for line in code.splitlines() if line.strip()]
+    assert len(lines) <= 30  # "in 20 lines" of controller, plus the loop and prints
+    namespace: dict[str, object] = {}
+    exec(compile(code, "tutorial.md", "exec"), namespace)
+    out = capsys.readouterr().out
+    assert "ControllerStatus.OK" in out
+    com = namespace["com"]
+    assert float(abs(com.error).max()) < 2e-3  # converged to the shifted CoM
