@@ -5,9 +5,9 @@ The QP (:class:`QPProblem`), what a solve returns (:class:`QPSolution`,
 :func:`get_solver`, :func:`available_solvers`).
 """
 
+from .assembly import BlockMap, QPAssembler, VariableLayout
 from .problem import QPProblem
 from .solution import QPSolution, SolveStatus
-from .assembly import BlockMap, QPAssembler, VariableLayout
 from .solvers import QPSolver, WorkingSetSolver, available_solvers, get_solver
 
 __all__ = [
