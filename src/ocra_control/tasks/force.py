@@ -85,6 +85,11 @@ class ContactForceTask(Task):
         """Desired wrench ``[fx fy fz tx ty tz]`` [N, Nm], world-aligned, at the contact frame."""
         self._w_ref = as_vector(wrench, 6, f"task {self.name!r}: desired wrench").copy()
 
+    @property
+    def desired_wrench(self) -> np.ndarray:
+        """The target wrench ``[fx fy fz tx ty tz]`` [N, Nm] (a copy)."""
+        return self._w_ref.copy()
+
     def set_measured(self, wrench: npt.ArrayLike | None) -> None:
         """Measured wrench (same convention), or ``None`` to run open-loop."""
         self._w_meas = None if wrench is None else as_vector(

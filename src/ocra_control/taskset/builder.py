@@ -1,0 +1,384 @@
+"""Task specs to task objects, and task sets into a controller, all or nothing.
+
+:func:`build_tasks` makes the task and contact objects of a list of specs without
+registering them: each one is constructed with its level, weight, gains and activity, so a
+hierarchical controller sees its level *before* the task is registered (OCRA set the level
+after ``addTask``, which its controllers then ignored). Desired values are set; a spec
+without one holds the value the task has when it is added.
+
+:func:`add_taskset` loads (if given a file or text), checks the specs against the
+controller (names already taken, contacts of the same rigid body, references), builds the
+tasks and adds them with ``controller.add_tasks`` (atomic: if one fails, none stays). It
+then applies, where the controller has them, the priority coefficients
+(``controller.set_priority(higher, lower, value)``, the hybrid controller) and the ramp-in
+transitions (``controller.set_weight(name, weight, seconds)`` from a weight of 0, and
+``controller.engage_contact(name, seconds)`` for contacts: the controllers with
+transitions); controllers without them ignore them, as the weighted controller ignores
+levels. Last come the task set's ``<limits>``. Any failure raises a
+:class:`~ocra_utils.TaskSetError` and leaves the controller's tasks as they were.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from ocra_utils import OcraError, TaskSetError
+from ocra_utils.conversions import quat_to_matrix, quat_wxyz_to_xyzw
+from ocra_utils.xml import Problems
+
+from ..contacts.base import Contact
+from ..contacts.planar_contact import PlanarContact
+from ..contacts.point_contact import PointContact
+from ..tasks.base import Task
+from ..tasks.com import CoMTask
+from ..tasks.force import ContactForceTask
+from ..tasks.frame_tasks import OrientationTask, PoseTask, PositionTask
+from ..tasks.posture import FullPostureTask, PartialPostureTask
+from ..tasks.torque import TorqueTask
+from .parser import load_taskset
+from .spec import LimitsSpec, TaskSet, TaskSpec
+
+if TYPE_CHECKING:
+    from ..controllers.base import WholeBodyController
+    from ..model import RobotModel
+
+__all__ = ["add_taskset", "build_tasks"]
+
+
+class _BuildError(ValueError):
+    """A spec that cannot become a task (reported with its line by :func:`build_tasks`)."""
+
+
+def _rotation(q_wxyz: tuple[float, ...]) -> np.ndarray:
+    return quat_to_matrix(quat_wxyz_to_xyzw(q_wxyz))
+
+
+def _offset(spec: TaskSpec) -> np.ndarray | pin.SE3:
+    p = np.array(spec.offset, dtype=float)
+    if tuple(spec.offset_orientation) == (1.0, 0.0, 0.0, 0.0):
+        return p
+    return pin.SE3(_rotation(spec.offset_orientation), p)
+
+
+def _weight(spec: TaskSpec) -> float | np.ndarray:
+    return np.array(spec.weights, dtype=float) if spec.weights is not None else spec.weight
+
+
+def _kd(spec: TaskSpec) -> float | None:
+    return None if spec.kd_is_critical else spec.kd
+
+
+def _posture_target(spec: TaskSpec, model: RobotModel, joints: list[str]) -> np.ndarray | None:
+    """Desired joint positions; ``None`` entries hold the joint's current (or home) value."""
+    if spec.desired_posture is None:
+        return None
+    values = list(spec.desired_posture)
+    if len(values) != len(joints):
+        raise _BuildError(
+            f"task {spec.name!r}: desired_posture has {len(values)} values; expected "
+            f"{len(joints)} (one per joint)"
+        )
+    if any(v is None for v in values):
+        q = model.q if model.updated else model.home
+        for i, v in enumerate(values):
+            if v is None:
+                values[i] = float(q[model.q_index(joints[i])])
+    return np.array(values, dtype=float)
+
+
+def _build_one(
+    spec: TaskSpec, model: RobotModel, dt: float, contacts: Mapping[str, Contact]
+) -> Task:
+    common: dict[str, Any] = {"weight": _weight(spec), "level": spec.level,
+                              "active": spec.active}
+    servo = {"kp": spec.kp, "kd": _kd(spec)}
+    t = spec.type
+    if t == "cartesian":
+        task: Task = PositionTask(spec.name, spec.frame, offset=_offset(spec), axes=spec.axes,
+                                  **servo, **common)
+        if spec.desired_position is not None:
+            task.set_desired(spec.desired_position)
+    elif t == "orientation":
+        task = OrientationTask(spec.name, spec.frame, offset=_offset(spec), **servo, **common)
+        if spec.desired_orientation is not None:
+            task.set_desired(quat_wxyz_to_xyzw(spec.desired_orientation))
+    elif t == "pose":
+        task = PoseTask(spec.name, spec.frame, offset=_offset(spec), axes=spec.axes,
+                        **servo, **common)
+        if (spec.desired_position is None) != (spec.desired_orientation is None):
+            raise _BuildError(
+                f"pose task {spec.name!r}: a desired pose needs both desired_position and "
+                "desired_orientation; expected both or neither"
+            )
+        if spec.desired_position is not None:
+            task.set_desired(pin.SE3(_rotation(spec.desired_orientation),
+                                     np.array(spec.desired_position, dtype=float)))
+    elif t == "com":
+        task = CoMTask(spec.name, axes=spec.axes, **servo, **common)
+        if spec.desired_position is not None:
+            task.set_desired(spec.desired_position)
+    elif t == "fullposture":
+        task = FullPostureTask(spec.name, **servo, **common)
+        target = _posture_target(spec, model, list(model.joint_names))
+        if target is not None:
+            task.set_desired(target)
+    elif t == "partialposture":
+        joints = list(spec.joints or ())
+        task = PartialPostureTask(spec.name, joints, **servo, **common)
+        target = _posture_target(spec, model, joints)
+        if target is not None:
+            task.set_desired(target)
+    elif t == "torque":
+        task = TorqueTask(spec.name, joints=None if spec.joints is None else list(spec.joints),
+                          **common)
+        if spec.desired_torque is not None:
+            task.set_desired(np.array(spec.desired_torque, dtype=float))
+    elif t == "force":
+        contact = contacts.get(spec.contact or "")
+        if contact is None:
+            raise _BuildError(
+                f"force task {spec.name!r}: contact {spec.contact!r} is neither in the task set "
+                "nor in the controller; expected the name of a contact task"
+            )
+        task = ContactForceTask(spec.name, contact, components=spec.components, kp=spec.kp,
+                                ki=spec.ki, dt=dt, **common)
+        if spec.desired_wrench is not None:
+            task.set_desired(spec.desired_wrench)
+    elif t in ("pointcontact", "planarcontact"):
+        extra = {"mu": spec.mu, "min_normal_force": spec.min_normal_force,
+                 "max_normal_force": spec.max_normal_force, "no_motion": spec.no_motion,
+                 "hard": spec.hard, **servo, **common}
+        if t == "pointcontact":
+            task = PointContact(spec.name, spec.frame, offset=_offset(spec), **extra)
+        else:
+            task = PlanarContact(spec.name, spec.frame, np.array(spec.points, dtype=float),
+                                 **extra)
+    else:  # pragma: no cover - TaskSpec refuses unknown types
+        raise _BuildError(f"task {spec.name!r}: unknown type {t!r}")
+    return task
+
+
+def build_tasks(
+    specs: Iterable[TaskSpec], model: RobotModel, *, dt: float = 1e-3,
+    existing: Mapping[str, Task] | None = None,
+) -> list[Task]:
+    """Task objects for ``specs`` (not registered anywhere).
+
+    Args:
+        specs: task specs (a :class:`~.spec.TaskSet` or any iterable).
+        model: the robot (used to fill the held entries of partial posture targets).
+        dt: control period given to force tasks [s].
+        existing: tasks already in a controller, to resolve force tasks' contacts.
+
+    Raises:
+        TaskSetError: every spec that cannot become a task, with its line.
+    """
+    specs = list(specs)
+    problems = Problems(specs[0].source if specs else "<python>")
+    contacts: dict[str, Contact] = {
+        n: t for n, t in (existing or {}).items() if isinstance(t, Contact)
+    }
+    tasks: list[Task] = []
+    ordered = [s for s in specs if s.type != "force"] + [s for s in specs if s.type == "force"]
+    built: dict[str, Task] = {}
+    for spec in ordered:
+        try:
+            task = _build_one(spec, model, dt, contacts)
+        except _BuildError as exc:
+            problems.add(spec.line, str(exc))
+            continue
+        except (OcraError, ValueError, TypeError) as exc:
+            problems.add(spec.line, f"task '{spec.name}' cannot be built: {exc}")
+            continue
+        built[spec.name] = task
+        if isinstance(task, Contact):
+            contacts[spec.name] = task
+    problems.raise_if_any()
+    for spec in specs:
+        tasks.append(built[spec.name])
+    return tasks
+
+
+def _body(model: RobotModel, frame: str) -> int:
+    fid = model.frame_id(frame)
+    return int(model.model.frames[fid].parentJoint)
+
+
+def _check_against(controller: WholeBodyController, specs: list[TaskSpec],
+                   problems: Problems) -> None:
+    model = controller.model
+    existing = controller.tasks
+    batch = {s.name for s in specs}
+    for spec in specs:
+        if spec.name in existing:
+            problems.add(spec.line, (
+                f"task '{spec.name}' already exists in the controller; expected a new name "
+                "(or remove the existing task first)"
+            ))
+        for other in spec.priorities:
+            if other not in batch and other not in existing:
+                problems.add(spec.line, (
+                    f"task '{spec.name}' has a priority over '{other}', which is neither in the "
+                    "task set nor in the controller; expected an existing task name"
+                ))
+        if spec.type == "force" and spec.contact not in batch:
+            target = existing.get(spec.contact or "")
+            if not isinstance(target, Contact):
+                problems.add(spec.line, (
+                    f"force task '{spec.name}': contact '{spec.contact}' is neither in the task "
+                    "set nor a contact of the controller; expected a contact task name"
+                ))
+    hard_bodies: dict[int, str] = {}
+    for task in existing.values():
+        if isinstance(task, Contact) and task.no_motion and task.hard:
+            try:
+                hard_bodies[_body(model, task.frame)] = task.name
+            except OcraError:
+                continue
+    for spec in specs:
+        if not (spec.is_contact and spec.no_motion and spec.hard and spec.frame):
+            continue
+        try:
+            body = _body(model, spec.frame)
+        except OcraError as exc:
+            problems.add(spec.line, f"task '{spec.name}': {exc}")
+            continue
+        if body in hard_bodies:
+            problems.add(spec.line, (
+                f"contact '{spec.name}' is hard on the same rigid body (segment '{spec.frame}') "
+                f"as contact '{hard_bodies[body]}': their no-motion rows are linearly dependent; "
+                "expected at most one hard contact per body (make it soft with hard=\"false\")"
+            ))
+        else:
+            hard_bodies[body] = spec.name
+
+
+def _check_limits(model: RobotModel, limits: LimitsSpec, problems: Problems) -> None:
+    for j in limits.joints:
+        if j.name not in model.joint_names:
+            problems.add(j.line, f"<limits>: unknown joint '{j.name}'; expected a joint of "
+                         f"robot '{model.name}'")
+            continue
+        i = model.joint_index(j.name)
+        for what, value in (("vmax", j.v_max), ("taumax", j.tau_max)):
+            if value is not None and not (math.isfinite(value) and value > 0):
+                problems.add(j.line, f"<limits>: {what} of joint '{j.name}' is {value}; "
+                             "expected a finite number > 0")
+        lo = j.q_min if j.q_min is not None else float(model.q_min[i])
+        hi = j.q_max if j.q_max is not None else float(model.q_max[i])
+        if (j.q_min is not None or j.q_max is not None) and not lo < hi:
+            problems.add(j.line, f"<limits>: the position range of joint '{j.name}' is empty "
+                         f"({lo:g} >= {hi:g}); expected qmin < qmax")
+    if limits.horizon is not None and not (math.isfinite(limits.horizon) and limits.horizon > 0):
+        problems.add(limits.line, f"<limits>: horizon {limits.horizon} is not > 0; expected a "
+                     "duration > 0 [s]")
+
+
+def _apply_limits(controller: WholeBodyController, limits: LimitsSpec) -> None:
+    model = controller.model
+    for j in limits.joints:
+        i = model.joint_index(j.name)
+        if j.tau_max is not None:
+            model.set_torque_limit(j.name, j.tau_max)
+        if j.v_max is not None:
+            model.set_velocity_limit(j.name, j.v_max)
+        if j.q_min is not None or j.q_max is not None:
+            lo = j.q_min if j.q_min is not None else float(model.q_min[i])
+            hi = j.q_max if j.q_max is not None else float(model.q_max[i])
+            model.set_position_limits(j.name, lo, hi)
+    if limits.torque is not None:
+        controller.torque_limits.enabled = limits.torque
+    if limits.position is not None:
+        controller.joint_limits.enabled = limits.position
+    if limits.velocity is not None:
+        controller.velocity_limits.enabled = limits.velocity
+    if limits.horizon is not None:
+        controller.joint_limits.horizon = limits.horizon
+
+
+def _apply_extras(controller: Any, specs: list[TaskSpec], tasks: list[Task]) -> None:
+    """Priority coefficients and ramp-in transitions, where the controller has them."""
+    if hasattr(controller, "set_priority"):
+        for spec in specs:
+            for other, value in spec.priorities.items():
+                controller.set_priority(spec.name, other, value)
+    by_name = {t.name: t for t in tasks}
+    for spec in specs:
+        if spec.transition <= 0 or not spec.active:
+            continue
+        task = by_name[spec.name]
+        if isinstance(task, Contact) and hasattr(controller, "engage_contact"):
+            controller.engage_contact(task.name, spec.transition)  # force bound from 0
+        elif not isinstance(task, Contact) and hasattr(controller, "set_weight"):
+            target = task.weight
+            task.weight = 0.0
+            controller.set_weight(task.name, target, spec.transition)  # weight from 0
+
+
+def _cancel_transitions(controller: Any, name: str) -> None:
+    manager = getattr(controller, "transitions", None)
+    if manager is not None and hasattr(manager, "cancel"):
+        for key in (("weight", name), ("contact", name)):
+            manager.cancel(key)
+
+
+def add_taskset(
+    controller: WholeBodyController, taskset: str | bytes | Path | Iterable[TaskSpec],
+) -> list[Task]:
+    """Load (if needed), check, build and add a task set to ``controller``, all or nothing.
+
+    Args:
+        controller: any controller (weighted, hierarchical, hybrid).
+        taskset: a file path, XML text or bytes (read with :func:`~.parser.load_taskset`
+            against ``controller.model``), or task specs.
+
+    Returns:
+        the tasks added, in the task set's order.
+
+    Raises:
+        TaskSetError: every problem; the controller (tasks, limits) is then unchanged.
+    """
+    if isinstance(taskset, (str, bytes, Path)):
+        specs: list[TaskSpec] = load_taskset(taskset, controller.model)
+    else:
+        specs = taskset if isinstance(taskset, TaskSet) else list(taskset)
+        for s in specs:
+            if not isinstance(s, TaskSpec):
+                raise TaskSetError(f"add_taskset: expected TaskSpec objects, got "
+                                   f"{type(s).__name__}")
+    limits = specs.limits if isinstance(specs, TaskSet) else None
+    source = specs.source if isinstance(specs, TaskSet) else (
+        specs[0].source if specs else "<python>")
+    problems = Problems(source)
+    _check_against(controller, list(specs), problems)
+    if limits is not None:
+        _check_limits(controller.model, limits, problems)
+    problems.raise_if_any()
+    tasks = build_tasks(specs, controller.model, dt=controller.dt, existing=controller.tasks)
+    # contacts before the force tasks that act on them
+    ordered = ([t for t in tasks if not isinstance(t, ContactForceTask)]
+               + [t for t in tasks if isinstance(t, ContactForceTask)])
+    try:
+        controller.add_tasks(ordered)
+    except Exception as exc:  # add_tasks is atomic: nothing was added
+        raise TaskSetError(f"the task set could not be added: {exc}; expected tasks that "
+                           "the controller accepts (none was added)", source) from exc
+    try:
+        _apply_extras(controller, list(specs), tasks)
+    except Exception as exc:
+        for task in tasks:
+            _cancel_transitions(controller, task.name)
+            if controller.has_task(task.name):
+                controller.remove_task(task.name)
+        raise TaskSetError(f"priorities or transitions of the task set were refused: {exc}; "
+                           "expected values the controller accepts (no task was added)",
+                           source) from exc
+    if limits is not None:
+        _apply_limits(controller, limits)
+    return tasks

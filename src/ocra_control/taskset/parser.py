@@ -1,0 +1,1042 @@
+"""Read an XML task set into :class:`~.spec.TaskSpec` objects, checked against a robot model.
+
+:func:`load_taskset` runs three stages and reports *every* problem it finds, each as
+``file:line: what is wrong; expected what``, in one :class:`~ocra_utils.TaskSetError`:
+
+1. syntax (lxml; OCRA files made of several top-level ``<task>`` elements are wrapped
+   without shifting line numbers), see :func:`ocra_utils.xml.read_xml`;
+2. structure: the XSD ``schema.xsd`` (element and attribute names, the form of every value);
+3. meaning, per task (tasks with a schema error are skipped here): what the task type needs
+   and allows, vector lengths, unit quaternions, frame and joint names on the model (with
+   close matches), then across tasks: duplicate names, references of ``<priority>`` and
+   ``<contact>``, and contacts whose no-motion rows would be linearly dependent.
+
+Loading is atomic: any problem raises and no spec is returned. The OCRA conversions
+(contact frames, legacy type names, degrees) are documented in ``docs/tasksets.md``.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from lxml import etree
+
+from ocra_utils import TaskSetError, close_matches
+from ocra_utils.conversions import (
+    matrix_to_quat,
+    quat_multiply,
+    quat_to_matrix,
+    quat_wxyz_to_xyzw,
+    quat_xyzw_to_wxyz,
+    rpy_to_matrix,
+)
+from ocra_utils.xml import Problems, XmlSchema, expected_phrase, read_xml
+
+from ..model import RobotModel
+from .spec import (
+    TASK_TYPES,
+    JointLimitSpec,
+    LimitsSpec,
+    TaskSet,
+    TaskSpec,
+)
+
+__all__ = ["TaskSetWarning", "load_taskset", "resolve_type", "schema", "schema_path"]
+
+
+class TaskSetWarning(UserWarning):
+    """A task set that loads but probably does not say what its author meant."""
+
+
+# ====================================================================== vocabulary
+#: Other names of our types (no warning).
+TYPE_ALIASES = {"contactset": "planarcontact", "wrench": "force"}
+#: OCRA's pre-2016 ``*TaskManager`` names (a DeprecationWarning), with or without "wOcra".
+LEGACY_TYPES = {
+    "fullposturetaskmanager": "fullposture",
+    "partialposturetaskmanager": "partialposture",
+    "segcartesiantaskmanager": "cartesian",
+    "segposetaskmanager": "pose",
+    "segorientationtaskmanager": "orientation",
+    "comtaskmanager": "com",
+    "contacttaskmanager": "pointcontact",
+    "contactsettaskmanager": "planarcontact",
+}
+
+_COMMON_PARAMS = {"weight", "hierarchyLevel", "active", "transition", "usesYarp"}
+_SERVO = {"kp", "kd"}
+_CONTACT_PARAMS = _SERVO | {
+    "mu", "margin", "minNormalForce", "maxNormalForce", "hard", "noMotion", "normal",
+}
+#: Which ``<params>`` attributes each type takes.
+PARAMS = {
+    "cartesian": _COMMON_PARAMS | _SERVO | {"axes"},
+    "pose": _COMMON_PARAMS | _SERVO | {"axes"},
+    "orientation": _COMMON_PARAMS | _SERVO,
+    "com": _COMMON_PARAMS | _SERVO | {"axes"},
+    "fullposture": _COMMON_PARAMS | _SERVO,
+    "partialposture": _COMMON_PARAMS | _SERVO,
+    "pointcontact": _COMMON_PARAMS | _CONTACT_PARAMS,
+    "planarcontact": _COMMON_PARAMS | _CONTACT_PARAMS,
+    "torque": set(_COMMON_PARAMS),
+    "force": _COMMON_PARAMS | {"kp", "ki", "components"},
+}
+#: Which child elements each type takes (``<params>`` and ``<priority>`` always).
+ELEMENTS = {
+    "cartesian": {"segment", "offset", "desired", "weights"},
+    "pose": {"segment", "offset", "desired", "weights"},
+    "orientation": {"segment", "offset", "desired", "weights"},
+    "com": {"desired", "weights"},
+    "fullposture": {"desired", "joints", "weights"},
+    "partialposture": {"desired", "joints", "jointIndexes", "weights"},
+    "pointcontact": {"segment", "offset", "weights"},
+    "planarcontact": {"segment", "offset", "weights"},
+    "torque": {"desired", "joints", "jointIndexes", "weights"},
+    "force": {"contact", "desired", "weights"},
+}
+_REPEATABLE = {"priority"}
+#: Frames of OCRA's iCub models that this project's iCub calls otherwise.
+_OCRA_FRAMES = {"torso": "chest"}
+
+_NORMAL_FLIP_WXYZ = (0.0, 1.0, 0.0, 0.0)  # rotation by pi about x: z -> -z, y -> -y
+_QUAT_TOL = 1e-3  # how far from 1 a quaternion's norm may be (OCRA writes 0.707107)
+
+_SCHEMA: XmlSchema | None = None
+
+
+def schema_path() -> Path:
+    """The path of the shipped ``schema.xsd``."""
+    return Path(str(resources.files(__package__).joinpath("schema.xsd")))
+
+
+def schema() -> XmlSchema:
+    """The task-set schema (loaded once)."""
+    global _SCHEMA
+    if _SCHEMA is None:
+        _SCHEMA = XmlSchema(schema_path())
+    return _SCHEMA
+
+
+def resolve_type(raw: str) -> tuple[str | None, str]:
+    """``(canonical type or None, how it was matched: "", "alias" or "legacy")``."""
+    low = raw.strip().lower()
+    if low in TASK_TYPES:
+        return low, ""
+    if low in TYPE_ALIASES:
+        return TYPE_ALIASES[low], "alias"
+    bare = low[len("wocra"):] if low.startswith("wocra") else low
+    if bare in LEGACY_TYPES:
+        return LEGACY_TYPES[bare], "legacy"
+    return None, ""
+
+
+def _suggest(name: str, candidates: list[str] | tuple[str, ...], quote: str = "'") -> str:
+    found = close_matches(name, candidates)
+    return f" (did you mean {expected_phrase(found, quote)}?)" if found else ""
+
+
+def _fmt(values: tuple[float, ...] | list[float]) -> str:
+    return " ".join(f"{v:g}" for v in values)
+
+
+# ====================================================================== context
+class _Context:
+    """What every task reader needs: the model, the problem list, the file's settings."""
+
+    def __init__(self, model: RobotModel, problems: Problems, source: str) -> None:
+        self.model = model
+        self.problems = problems
+        self.source = source
+        self.warnings: list[tuple[str, type[Warning]]] = []
+        self.frames = list(model.frame_names)
+        self.joint_names = list(model.joint_names)
+        pm = model.model
+        self.revolute = []
+        first = 2 if model.floating_base else 1
+        for jid in range(first, pm.njoints):
+            short = pm.joints[jid].shortname()
+            self.revolute.append("Revolute" in short or short.startswith("JointModelR"))
+        self.file_degrees = False
+        self.explicit_hard: set[str] = set()
+        self._home_data: pin.Data | None = None
+
+    def error(self, element: etree._Element | int | None, message: str) -> None:
+        line = element if isinstance(element, int) or element is None else element.sourceline
+        self.problems.add(line, message)
+
+    def warn(self, line: int | None, message: str, category: type[Warning]) -> None:
+        where = f"{self.source}:{line}" if line else self.source
+        self.warnings.append((f"{where}: {message}", category))
+
+    def frame_parent(self, frame: str) -> int:
+        """The joint (rigid body) a frame is attached to."""
+        fid = self.model.model.getFrameId(frame)
+        return int(self.model.model.frames[fid].parentJoint)
+
+    def home_rotation(self, frame: str) -> np.ndarray:
+        """World orientation of ``frame`` at the model's home configuration."""
+        pm = self.model.model
+        if self._home_data is None:
+            self._home_data = pm.createData()
+            pin.framesForwardKinematics(pm, self._home_data, self.model.home)
+        return self._home_data.oMf[pm.getFrameId(frame)].rotation
+
+
+# ====================================================================== one task
+class _TaskReader:
+    """Reads one ``<task>`` element; adds problems to the context, returns a spec or None."""
+
+    def __init__(self, ctx: _Context, element: etree._Element, type_: str) -> None:
+        self.ctx = ctx
+        self.el = element
+        self.type = type_
+        self.name = element.get("name", "")
+        self.ok = True
+        self.degrees = ctx.file_degrees
+        if element.get("angles") is not None:
+            self.degrees = element.get("angles") == "degrees"
+        self.children: dict[str, list[etree._Element]] = {}
+        for child in element:
+            if isinstance(child.tag, str):
+                self.children.setdefault(child.tag, []).append(child)
+        self.params = self.children.get("params", [None])[0]
+        self.fields: dict[str, object] = {}
+        self.legacy = False  # read with an OCRA legacy type name
+        self.priority_lines: dict[str, int] = {}
+        self.contact_line = element.sourceline
+
+    # ------------------------------------------------------------------ reporting
+    def error(self, element: etree._Element | None, message: str) -> None:
+        self.ok = False
+        self.ctx.error(self.el if element is None else element, message)
+
+    @property
+    def what(self) -> str:
+        return f"{self.type} task '{self.name}'"
+
+    # ------------------------------------------------------------------ values
+    def number(self, element: etree._Element, attr: str) -> float | None:
+        """A finite float attribute (the schema checked its form), or None if absent."""
+        raw = element.get(attr)
+        if raw is None:
+            return None
+        try:
+            value = float(raw)
+        except ValueError:
+            self.error(element, f"attribute {attr}=\"{raw}\" of <{element.tag}> is not a "
+                       "number; expected a number")
+            return None
+        if not math.isfinite(value):
+            self.error(element, f"attribute {attr}=\"{raw}\" of <{element.tag}> is not "
+                       "finite; expected a finite number")
+            return None
+        return value
+
+    def flag(self, element: etree._Element, attr: str) -> bool | None:
+        raw = element.get(attr)
+        if raw is None:
+            return None
+        return raw.strip() in ("true", "1")
+
+    def text_values(self, element: etree._Element) -> list[float] | None:
+        """The numbers of an element's text (finite), or None after reporting a problem."""
+        text = (element.text or "").split()
+        try:
+            values = [float(t) for t in text]
+        except ValueError:
+            self.error(element, f"the text of <{element.tag}> is not a list of numbers; "
+                       "expected numbers separated by spaces")
+            return None
+        if not all(math.isfinite(v) for v in values):
+            self.error(element, f"the text of <{element.tag}> has a non-finite value; "
+                       "expected finite numbers")
+            return None
+        return values
+
+    def angle(self, value: float) -> float:
+        return math.radians(value) if self.degrees else value
+
+    def joint_value(self, index: int, value: float) -> float:
+        """A joint position in the file's unit to SI (degrees only for revolute joints)."""
+        return self.angle(value) if self.ctx.revolute[index] else value
+
+    def unit_quat(self, element: etree._Element, q: tuple[float, ...]) -> tuple | None:
+        """A unit quaternion (w, x, y, z) from file values (normalised if nearly unit)."""
+        n = math.sqrt(sum(c * c for c in q))
+        if abs(n - 1.0) > _QUAT_TOL:
+            self.error(element, (
+                f"the quaternion qw qx qy qz = {_fmt(q)} of <{element.tag}> has norm {n:.4g}; "
+                f"expected a unit quaternion (norm 1 within {_QUAT_TOL:g})"
+            ))
+            return None
+        if abs(n - 1.0) > 1e-12:
+            q = tuple(c / n for c in q)
+        return tuple(float(c) for c in q)
+
+    def pose(
+        self, element: etree._Element, *, position: bool, rotation: bool, what: str
+    ) -> tuple[tuple | None, tuple | None] | None:
+        """``(position, quaternion wxyz)`` of an ``<offset>``/``<desired>`` (text or attrs).
+
+        ``position``/``rotation`` say which parts this element may have; a missing part of
+        an attribute form takes OCRA's defaults (0, and qw = 1).
+        """
+        attrs = {k for k in element.attrib if k in
+                 ("x", "y", "z", "qw", "qx", "qy", "qz", "roll", "pitch", "yaw")}
+        text = (element.text or "").strip()
+        if attrs and text:
+            self.error(element, f"<{element.tag}> has both text and attributes; expected "
+                       "either a list of values or x y z qw qx qy qz attributes")
+            return None
+        pos_names = {"x", "y", "z"}
+        quat_names = {"qw", "qx", "qy", "qz"}
+        rpy_names = {"roll", "pitch", "yaw"}
+        if attrs:
+            if not position and attrs & pos_names:
+                self.error(element, f"<{element.tag}> of a {self.type} task takes no x y z; "
+                           f"expected {what}")
+                return None
+            if not rotation and attrs & (quat_names | rpy_names):
+                self.error(element, f"<{element.tag}> of a {self.type} task takes no "
+                           f"rotation (qw qx qy qz, roll pitch yaw); expected {what}")
+                return None
+            if attrs & quat_names and attrs & rpy_names:
+                self.error(element, f"<{element.tag}> has both a quaternion and roll pitch "
+                           "yaw; expected one of them")
+                return None
+            vals = {k: self.number(element, k) for k in attrs}
+            if any(v is None for v in vals.values()):
+                return None
+            p = tuple(vals.get(k, 0.0) for k in ("x", "y", "z")) if position else None
+            q = None
+            if rotation:
+                if attrs & rpy_names:
+                    rpy = [self.angle(vals.get(k, 0.0)) for k in ("roll", "pitch", "yaw")]
+                    q = quat_xyzw_to_wxyz(matrix_to_quat(rpy_to_matrix(rpy)))
+                    q = tuple(0.0 if abs(c) < 1e-15 else float(c) for c in q)
+                else:
+                    raw = (vals.get("qw", 1.0), vals.get("qx", 0.0), vals.get("qy", 0.0),
+                           vals.get("qz", 0.0))
+                    q = self.unit_quat(element, raw)
+                    if q is None:
+                        return None
+            return p, q
+        values = self.text_values(element)
+        if values is None:
+            return None
+        sizes = []
+        if position:
+            sizes.append(3)
+        if rotation:
+            sizes.append(7 if position else 4)
+        if len(values) not in sizes:
+            self.error(element, (
+                f"<{element.tag}> of {self.what} has {len(values)} values; expected "
+                f"{' or '.join(str(s) for s in sizes)} ({what})"
+            ))
+            return None
+        p = tuple(values[:3]) if position else None
+        q = None
+        if rotation and len(values) in (4, 7):
+            q = self.unit_quat(element, tuple(values[-4:]))
+            if q is None:
+                return None
+        return p, q
+
+    # ------------------------------------------------------------------ structure
+    def check_structure(self) -> None:
+        allowed = ELEMENTS[self.type] | {"params", "priority"}
+        for tag, elements in self.children.items():
+            if tag not in allowed:
+                self.error(elements[0], (
+                    f"<{tag}> does not apply to a {self.type} task; expected only "
+                    f"{expected_phrase(sorted(allowed), '<>')}"
+                ))
+                continue
+            repeat = tag in _REPEATABLE or (tag == "offset" and self.type == "planarcontact")
+            if not repeat and len(elements) > 1:
+                self.error(elements[1], (
+                    f"second <{tag}> in task '{self.name}' (the first is on line "
+                    f"{elements[0].sourceline}); expected at most one <{tag}>"
+                ))
+        if self.params is not None:
+            allowed_params = PARAMS[self.type]
+            for attr in self.params.attrib:
+                if attr not in allowed_params:
+                    self.error(self.params, (
+                        f"attribute '{attr}' of <params> does not apply to a {self.type} task; "
+                        f"expected {expected_phrase(sorted(allowed_params))}"
+                    ))
+            if self.params.get("usesYarp") is not None:
+                self.ctx.warn(self.params.sourceline, "attribute 'usesYarp' of <params> is "
+                              "deprecated and ignored (every task is reachable from clients)",
+                              DeprecationWarning)
+
+    # ------------------------------------------------------------------ common parts
+    def read_params(self) -> None:
+        p = self.params
+        f = self.fields
+        if p is None:
+            return
+        for attr, key in (("kp", "kp"), ("kd", "kd"), ("ki", "ki"), ("weight", "weight"),
+                          ("transition", "transition")):
+            value = self.number(p, attr)
+            if value is not None:
+                f[key] = value
+        if p.get("hierarchyLevel") is not None:
+            try:
+                f["level"] = int(p.get("hierarchyLevel"))
+            except ValueError:
+                self.error(p, "attribute hierarchyLevel of <params> is not an integer; "
+                           "expected an integer >= 0")
+        if p.get("active") is not None:
+            f["active"] = self.flag(p, "active")
+        if p.get("axes") is not None:
+            axes = p.get("axes").strip().lower()
+            if axes == "none":
+                self.error(p, f"axes=\"{p.get('axes')}\" selects no axis; expected a "
+                           "combination of x, y and z (leave the task out to control nothing)")
+            elif len(set(axes)) != len(axes):
+                self.error(p, f"axes=\"{p.get('axes')}\" repeats an axis; expected each of "
+                           "x, y, z at most once")
+            else:
+                f["axes"] = "".join(sorted(axes))
+        if p.get("components") is not None:
+            comps = p.get("components").split()
+            if not comps:
+                self.error(p, "components=\"\" selects nothing; expected some of fx fy fz "
+                           "tx ty tz")
+            elif len(set(comps)) != len(comps):
+                self.error(p, f"components=\"{p.get('components')}\" repeats a component; "
+                           "expected each at most once")
+            else:
+                f["components"] = " ".join(comps)
+
+    def read_priorities(self) -> None:
+        out: dict[str, float] = {}
+        for el in self.children.get("priority", []):
+            other = el.get("over", "")
+            value = self.number(el, "value")
+            if value is None:
+                continue
+            if other == self.name:
+                self.error(el, f"task '{self.name}' has a priority over itself; expected "
+                           "the name of another task")
+            elif other in out:
+                self.error(el, f"second <priority over=\"{other}\"> in task '{self.name}'; "
+                           "expected one coefficient per pair of tasks")
+            else:
+                out[other] = value
+        if out:
+            self.fields["priorities"] = out
+        self.priority_lines = {el.get("over", ""): el.sourceline
+                               for el in self.children.get("priority", [])}
+
+    def read_segment(self) -> None:
+        segs = self.children.get("segment")
+        if not segs:
+            self.error(None, f"{self.what} has no <segment>; expected <segment>FRAME</segment> "
+                       "naming a frame of the robot")
+            return
+        seg = segs[0]
+        frame = (seg.text or "").strip()
+        if frame not in self.ctx.frames:
+            hint = _suggest(frame, self.ctx.frames)
+            renamed = _OCRA_FRAMES.get(frame)
+            if renamed in self.ctx.frames:
+                hint = (f" (OCRA's iCub had a '{frame}' frame; this model's is "
+                        f"'{renamed}')")
+            self.error(seg, (
+                f"unknown segment '{frame}' in task '{self.name}'; expected a frame of robot "
+                f"'{self.ctx.model.name}'{hint}"
+            ))
+            return
+        self.fields["frame"] = frame
+
+    def read_weights(self, dim: int | None, rows: str) -> None:
+        els = self.children.get("weights")
+        if not els or dim is None:
+            return
+        values = self.text_values(els[0])
+        if values is None:
+            return
+        if len(values) != dim:
+            self.error(els[0], f"<weights> of {self.what} has {len(values)} values; expected "
+                       f"{dim} (one per {rows})")
+            return
+        if any(v < 0 for v in values):
+            self.error(els[0], f"<weights> of {self.what} has a negative value; expected "
+                       "weights >= 0")
+            return
+        self.fields["weights"] = tuple(values)
+
+    # ------------------------------------------------------------------ joints
+    def joint_by_index(self, element: etree._Element, index: int) -> str | None:
+        n = len(self.ctx.joint_names)
+        if not 0 <= index < n:
+            self.error(element, (
+                f"joint index {index} in task '{self.name}' is out of range; expected 0 to "
+                f"{n - 1} (robot '{self.ctx.model.name}' has {n} actuated joints)"
+            ))
+            return None
+        return self.ctx.joint_names[index]
+
+    def joint_by_name(self, element: etree._Element, name: str) -> str | None:
+        if name not in self.ctx.joint_names:
+            self.error(element, (
+                f"unknown joint '{name}' in task '{self.name}'; expected a joint of robot "
+                f"'{self.ctx.model.name}'{_suggest(name, self.ctx.joint_names)}"
+            ))
+            return None
+        return name
+
+    def joint_entries(self) -> list[tuple[etree._Element, str | None]]:
+        """``(<joint> element, resolved name)`` of the ``<joints>`` list."""
+        out = []
+        for joints in self.children.get("joints", [])[:1]:
+            for j in joints:
+                if not isinstance(j.tag, str):
+                    continue
+                name, index = j.get("name"), j.get("index")
+                if (name is None) == (index is None):
+                    self.error(j, f"<joint> in task '{self.name}' needs exactly one of name "
+                               "or index; expected <joint name=\"...\"/> or <joint index=\"3\"/>")
+                    out.append((j, None))
+                elif name is not None:
+                    out.append((j, self.joint_by_name(j, name.strip())))
+                else:
+                    out.append((j, self.joint_by_index(j, int(index))))
+        return out
+
+    def selected_joints(self, required: bool) -> tuple[list[str], list] | None:
+        """Joint list of partial postures/torque tasks: ``<jointIndexes>`` then ``<joints>``."""
+        names: list[str] = []
+        lines: dict[str, int] = {}
+        for el in self.children.get("jointIndexes", [])[:1]:
+            for token in (el.text or "").split():
+                name = self.joint_by_index(el, int(token))
+                if name is not None:
+                    if name in lines:
+                        self.error(el, f"joint '{name}' is selected twice in task "
+                                   f"'{self.name}'; expected each joint once")
+                    names.append(name)
+                    lines[name] = el.sourceline
+        entries = self.joint_entries()
+        for el, name in entries:
+            if name is None:
+                continue
+            if name in lines:
+                self.error(el, f"joint '{name}' is selected twice in task '{self.name}' "
+                           f"(also on line {lines[name]}); expected each joint once")
+                continue
+            names.append(name)
+            lines[name] = el.sourceline
+        if required and not names and self.ok:
+            self.error(None, f"{self.what} selects no joint; expected <jointIndexes> or "
+                       "<joints><joint name=\"...\"/></joints>")
+            return None
+        return names, entries
+
+    def joint_vector(
+        self, joints: list[str], entries: list, *, angles: bool, what: str
+    ) -> tuple[list | None, list | None]:
+        """Desired values (``<desired>`` then per-joint ``des``) and per-joint weights."""
+        n = len(joints)
+        index = {j: i for i, j in enumerate(joints)}
+        model_index = [self.ctx.joint_names.index(j) for j in joints]
+        desired: list | None = None
+        for el in self.children.get("desired", [])[:1]:
+            if any(k in el.attrib for k in ("x", "y", "z", "qw", "qx", "qy", "qz", "roll",
+                                             "pitch", "yaw")):
+                self.error(el, f"<desired> of a {self.type} task takes its {what} as text; "
+                           f"expected {n} values (or one for every joint)")
+                continue
+            values = self.text_values(el)
+            if values is None:
+                continue
+            if len(values) == 1:
+                values = values * n
+            if len(values) != n:
+                self.error(el, f"<desired> of {self.what} has {len(values)} values; "
+                           f"expected {n} (one per joint) or 1 (for every joint)")
+                continue
+            desired = list(values)
+        weights: list | None = None
+        for el, name in entries:
+            if name is None or name not in index:
+                continue
+            i = index[name]
+            des = self.number(el, "des")
+            if des is not None:
+                if desired is None:
+                    desired = [None] * n
+                desired[i] = des
+            w = self.number(el, "weight")
+            if w is not None:
+                if weights is None:
+                    weights = [None] * n
+                weights[i] = w
+        if desired is not None and angles:
+            desired = [None if v is None else self.joint_value(model_index[i], v)
+                       for i, v in enumerate(desired)]
+        return desired, weights
+
+    # ------------------------------------------------------------------ per type
+    def read(self) -> TaskSpec | None:
+        self.check_structure()
+        self.read_params()
+        self.read_priorities()
+        getattr(self, f"read_{self.type}")()
+        if not self.ok:
+            return None
+        try:
+            return TaskSpec(self.name, self.type, source=self.ctx.source,
+                            line=self.el.sourceline, **self.fields)  # type: ignore[arg-type]
+        except Exception as exc:  # a spec that the dataclass refuses (should not happen)
+            self.error(None, f"{self.what}: {exc}; expected a valid task")
+            return None
+
+    def _frame_task(self, *, position: bool, rotation: bool, rows: int | None) -> None:
+        self.read_segment()
+        for el in self.children.get("offset", [])[:1]:
+            got = self.pose(el, position=True, rotation=True,
+                            what="x y z [qw qx qy qz] in the segment frame [m]")
+            if got is not None:
+                p, q = got
+                self.fields["offset"] = tuple(float(c) for c in p)
+                if q is not None:
+                    self.fields["offset_orientation"] = q
+        for el in self.children.get("desired", [])[:1]:
+            what = {(True, False): "a world position x y z [m]",
+                    (False, True): "a world orientation qw qx qy qz",
+                    (True, True): "a world pose x y z qw qx qy qz"}[(position, rotation)]
+            got = self.pose(el, position=position, rotation=rotation, what=what)
+            if got is None:
+                continue
+            p, q = got
+            if p is not None:
+                self.fields["desired_position"] = tuple(float(c) for c in p)
+            if rotation:
+                self.fields["desired_orientation"] = q if q is not None else (1.0, 0.0, 0.0, 0.0)
+        if rows is not None:
+            self.read_weights(rows, "row")
+
+    def read_cartesian(self) -> None:
+        self._frame_task(position=True, rotation=False,
+                         rows=len(self.fields.get("axes", "xyz")))
+
+    def read_pose(self) -> None:
+        self._frame_task(position=True, rotation=True,
+                         rows=len(self.fields.get("axes", "xyz")) + 3)
+
+    def read_orientation(self) -> None:
+        self._frame_task(position=False, rotation=True, rows=3)
+
+    def read_com(self) -> None:
+        for el in self.children.get("desired", [])[:1]:
+            got = self.pose(el, position=True, rotation=False,
+                            what="a world CoM position x y z [m]")
+            if got is not None:
+                self.fields["desired_position"] = tuple(float(c) for c in got[0])
+        self.read_weights(len(self.fields.get("axes", "xyz")), "axis")
+
+    def _posture(self, joints: list[str], entries: list) -> None:
+        desired, weights = self.joint_vector(joints, entries, angles=True,
+                                             what="joint positions")
+        if desired is not None:
+            self.fields["desired_posture"] = tuple(desired)
+        self._joint_weights(len(joints), weights)
+
+    def _joint_weights(self, n: int, per_joint: list | None) -> None:
+        self.read_weights(n, "joint")
+        if per_joint is None:
+            return
+        base = self.fields.get("weights")
+        scalar = self.fields.get("weight", 1.0)
+        vec = list(base) if base is not None else [scalar] * n
+        for i, w in enumerate(per_joint):
+            if w is not None:
+                vec[i] = w
+        self.fields["weights"] = tuple(float(w) for w in vec)
+
+    def read_fullposture(self) -> None:
+        joints = list(self.ctx.joint_names)
+        entries = self.joint_entries()
+        seen: dict[str, int] = {}
+        for el, name in entries:
+            if name is None:
+                continue
+            if name in seen:
+                self.error(el, f"joint '{name}' appears twice in task '{self.name}' (also on "
+                           f"line {seen[name]}); expected each joint once")
+            seen[name] = el.sourceline
+        self._posture(joints, entries)
+
+    def read_partialposture(self) -> None:
+        got = self.selected_joints(required=True)
+        if got is None:
+            return
+        joints, entries = got
+        if joints:
+            self.fields["joints"] = tuple(joints)
+        self._posture(joints, entries)
+
+    def read_torque(self) -> None:
+        got = self.selected_joints(required=False)
+        if got is None:
+            return
+        joints, entries = got
+        if joints:
+            self.fields["joints"] = tuple(joints)
+        else:
+            joints = list(self.ctx.joint_names)
+        desired, weights = self.joint_vector(joints, entries, angles=False,
+                                             what="torques [Nm]")
+        if desired is not None:
+            if any(v is None for v in desired):
+                self.error(self.el, f"{self.what} gives a desired torque for some joints "
+                           "only; expected a des for every selected joint, or none")
+            else:
+                self.fields["desired_torque"] = tuple(float(v) for v in desired)
+        self._joint_weights(len(joints), weights)
+
+    def read_force(self) -> None:
+        els = self.children.get("contact")
+        if not els:
+            self.error(None, f"{self.what} has no <contact>; expected <contact>NAME</contact> "
+                       "naming a contact task of the file")
+        else:
+            self.fields["contact"] = (els[0].text or "").strip()
+        self.contact_line = els[0].sourceline if els else self.el.sourceline
+        for el in self.children.get("desired", [])[:1]:
+            if el.attrib:
+                self.error(el, "<desired> of a force task takes the wrench as text; expected "
+                           "6 values fx fy fz tx ty tz [N, Nm]")
+                continue
+            values = self.text_values(el)
+            if values is None:
+                continue
+            if len(values) != 6:
+                self.error(el, f"<desired> of {self.what} has {len(values)} values; expected "
+                           "6 (fx fy fz tx ty tz [N, Nm], world-aligned)")
+                continue
+            self.fields["desired_wrench"] = tuple(values)
+        n = len(str(self.fields.get("components", "fx fy fz")).split())
+        self.read_weights(n, "component")
+
+    def _contact_common(self) -> str:
+        """Contact parameters; returns the normal convention ('+z' or '-z')."""
+        p = self.params
+        f = self.fields
+        default_normal = "-z" if self.type == "pointcontact" or self.legacy else "+z"
+        if p is None:
+            return default_normal
+        mu = self.number(p, "mu")
+        if mu is not None:
+            f["mu"] = mu
+        margin, fmin = self.number(p, "margin"), self.number(p, "minNormalForce")
+        if margin is not None and fmin is not None:
+            self.error(p, "<params> has both margin and minNormalForce (the same bound); "
+                       "expected one of them")
+        elif margin is not None or fmin is not None:
+            f["min_normal_force"] = margin if margin is not None else fmin
+        fmax = self.number(p, "maxNormalForce")
+        if fmax is not None:
+            lo = float(f.get("min_normal_force", 0.0))
+            if fmax <= lo:
+                self.error(p, f"maxNormalForce=\"{p.get('maxNormalForce')}\" is not above the "
+                           f"minimum normal force {lo:g} N; expected a larger value")
+            else:
+                f["max_normal_force"] = fmax
+        if p.get("hard") is not None:
+            f["hard"] = self.flag(p, "hard")
+            self.ctx.explicit_hard.add(self.name)
+        if p.get("noMotion") is not None:
+            f["no_motion"] = self.flag(p, "noMotion")
+        return p.get("normal", default_normal)
+
+    def read_pointcontact(self) -> None:
+        normal = self._contact_common()
+        self.read_segment()
+        offsets = self.children.get("offset", [])
+        q = (1.0, 0.0, 0.0, 0.0)
+        for el in offsets[:1]:
+            got = self.pose(el, position=True, rotation=True,
+                            what="x y z [qw qx qy qz] of the contact frame in the segment [m]")
+            if got is not None:
+                self.fields["offset"] = tuple(float(c) for c in got[0])
+                if got[1] is not None:
+                    q = got[1]
+        if normal == "-z":
+            q = _flip(q)
+        self.fields["offset_orientation"] = q
+        self.read_weights(3, "no-motion row (x y z)")
+
+    def read_planarcontact(self) -> None:
+        normal = self._contact_common()
+        self.read_segment()
+        offsets = self.children.get("offset", [])
+        points = []
+        for el in offsets:
+            got = self.pose(el, position=True, rotation=True,
+                            what="a contact point x y z in the segment [m]")
+            if got is None:
+                continue
+            p, q = got
+            q = q if q is not None else (1.0, 0.0, 0.0, 0.0)
+            if normal == "-z":
+                q = _flip(q)
+            z = quat_to_matrix(quat_wxyz_to_xyzw(q))[:, 2]
+            if abs(z[2] - 1.0) > 1e-6:
+                self.error(el, (
+                    f"the contact frame of point {len(points) + 1} of {self.what} has its "
+                    f"normal along {_fmt(tuple(np.round(z, 4)))} in the segment; expected the "
+                    "segment's z axis (a planarcontact's normal is the +z axis of its segment; "
+                    "use pointcontact tasks for other normals)"
+                ))
+                continue
+            points.append(tuple(float(c) for c in p))
+        if not offsets and "frame" in self.fields:
+            corners = getattr(self.ctx.model, "sole_corners", {}).get(self.fields["frame"])
+            if corners is not None:
+                points = [tuple(float(c) for c in row) for row in np.asarray(corners)]
+            else:
+                self.error(None, (
+                    f"{self.what} has no contact point; expected one <offset x=\"..\" "
+                    f"y=\"..\" z=\"..\"/> per point (robot '{self.ctx.model.name}' declares no "
+                    f"corners for '{self.fields['frame']}')"
+                ))
+        if points:
+            self.fields["points"] = tuple(points)
+        self.read_weights(6, "no-motion row (3 linear, 3 angular)")
+
+
+def _flip(q_wxyz: tuple) -> tuple:
+    """OCRA's contact frame (z into the environment) to ours: turn by pi about its x axis."""
+    q = quat_multiply(quat_wxyz_to_xyzw(q_wxyz), quat_wxyz_to_xyzw(_NORMAL_FLIP_WXYZ))
+    return tuple(float(c) for c in quat_xyzw_to_wxyz(q))
+
+
+# ====================================================================== limits
+def _read_limits(ctx: _Context, el: etree._Element) -> LimitsSpec | None:
+    ok = True
+    degrees = ctx.file_degrees
+
+    def flag(attr: str) -> bool | None:
+        raw = el.get(attr)
+        return None if raw is None else raw.strip() in ("true", "1")
+
+    horizon = float(el.get("horizon")) if el.get("horizon") is not None else None
+    if horizon is not None and not math.isfinite(horizon):
+        ctx.error(el, "horizon of <limits> is not finite; expected a number > 0 [s]")
+        ok = False
+    joints: list[JointLimitSpec] = []
+    seen: dict[str, int] = {}
+    model = ctx.model
+    for j in el:
+        if not isinstance(j.tag, str):
+            continue
+        name = (j.get("name") or "").strip()
+        if name not in ctx.joint_names:
+            ctx.error(j, f"unknown joint '{name}' in <limits>; expected a joint of robot "
+                      f"'{model.name}'{_suggest(name, ctx.joint_names)}")
+            ok = False
+            continue
+        if name in seen:
+            ctx.error(j, f"joint '{name}' appears twice in <limits> (also on line "
+                      f"{seen[name]}); expected each joint once")
+            ok = False
+            continue
+        seen[name] = j.sourceline
+        i = ctx.joint_names.index(name)
+        values = {}
+        for attr in ("qmin", "qmax", "vmax", "taumax"):
+            raw = j.get(attr)
+            if raw is None:
+                values[attr] = None
+                continue
+            v = float(raw)
+            if not math.isfinite(v):
+                ctx.error(j, f"attribute {attr}=\"{raw}\" of <joint> is not finite; expected a "
+                          "finite number")
+                ok = False
+                values[attr] = None
+                continue
+            if attr != "taumax" and degrees and ctx.revolute[i]:
+                v = math.radians(v)
+            values[attr] = v
+        lo = values["qmin"] if values["qmin"] is not None else float(model.q_min[i])
+        hi = values["qmax"] if values["qmax"] is not None else float(model.q_max[i])
+        if (values["qmin"] is not None or values["qmax"] is not None) and not lo < hi:
+            ctx.error(j, f"the position range of joint '{name}' is empty (qmin {lo:g} >= qmax "
+                      f"{hi:g}); expected qmin < qmax")
+            ok = False
+        joints.append(JointLimitSpec(name, values["qmin"], values["qmax"], values["vmax"],
+                                     values["taumax"], line=j.sourceline))
+    if not ok:
+        return None
+    return LimitsSpec(flag("torque"), flag("position"), flag("velocity"), horizon,
+                      tuple(joints), line=el.sourceline)
+
+
+# ====================================================================== the file
+def _task_of(element: etree._Element) -> etree._Element | None:
+    node = element
+    while node is not None and node.tag not in ("task", "limits"):
+        node = node.getparent()
+    return node
+
+
+def load_taskset(source: str | bytes | Path, model: RobotModel) -> TaskSet:
+    """Read a task set and check it against ``model``.
+
+    Args:
+        source: a file path, XML text or bytes: one ``<taskset>`` element, or OCRA's flat
+            sequence of top-level ``<task>`` elements.
+        model: the robot the tasks are for (frame and joint names, joint types, sizes).
+
+    Returns:
+        a :class:`~.spec.TaskSet` (a list of :class:`~.spec.TaskSpec`, plus the file's
+        ``<limits>``), every default applied.
+
+    Raises:
+        TaskSetError: with every problem found, one ``file:line: message`` per problem
+            (``error.problems``). Nothing is returned on error.
+
+    Warns:
+        DeprecationWarning: OCRA's legacy ``*TaskManager`` type names, ``usesYarp``.
+        TaskSetWarning: a contact whose normal points down at the model's home posture.
+    """
+    if not isinstance(model, RobotModel):
+        raise TaskSetError(f"load_taskset: expected a RobotModel, got {type(model).__name__}")
+    doc = read_xml(source, root_tag="taskset", item_tag="task")
+    problems = Problems(doc.source)
+    faulty = schema().validate(doc.root, problems)
+    skipped = {_task_of(e) for e in faulty} - {None}
+    ctx = _Context(model, problems, doc.source)
+    root = doc.root
+    ctx.file_degrees = root.get("angles") == "degrees"
+
+    specs: list[TaskSpec] = []
+    readers: dict[str, _TaskReader] = {}
+    names: dict[str, int] = {}
+    limits: LimitsSpec | None = None
+    limits_line: int | None = None
+    for el in root:
+        if not isinstance(el.tag, str):
+            continue
+        if el.tag == "limits":
+            if limits_line is not None:
+                ctx.error(el, f"second <limits> element (the first is on line {limits_line}); "
+                          "expected at most one")
+                continue
+            limits_line = el.sourceline
+            if el not in skipped:
+                limits = _read_limits(ctx, el)
+            continue
+        if el.tag != "task":
+            continue  # the schema reported it
+        name = el.get("name")
+        if name is not None:
+            if name in names:
+                ctx.error(el, f"duplicate task name '{name}' (first used on line "
+                          f"{names[name]}); expected unique task names")
+                continue
+            names[name] = el.sourceline
+        raw = el.get("type")
+        if raw is None or el in skipped:
+            continue
+        type_, how = resolve_type(raw)
+        if type_ is None:
+            candidates = list(TASK_TYPES) + list(TYPE_ALIASES)
+            ctx.error(el, f"unknown task type '{raw}' of task '{name}'; expected one of "
+                      f"{', '.join(TASK_TYPES)} (case-insensitive)"
+                      f"{_suggest(raw.lower(), candidates)}")
+            continue
+        if how == "legacy":
+            ctx.warn(el.sourceline, f"task type '{raw}' is OCRA's legacy name; write "
+                     f"type=\"{type_}\"", DeprecationWarning)
+        reader = _TaskReader(ctx, el, type_)
+        reader.legacy = how == "legacy"
+        spec = reader.read()
+        if spec is not None:
+            specs.append(spec)
+            readers[spec.name] = reader
+
+    _cross_checks(ctx, specs, readers, names)
+    if problems:
+        raise problems.error()
+    for message, category in ctx.warnings:
+        warnings.warn(message, category, stacklevel=2)
+    return TaskSet(specs, limits=limits, robot=root.get("robot"), source=doc.source)
+
+
+def _cross_checks(
+    ctx: _Context, specs: list[TaskSpec], readers: dict[str, _TaskReader],
+    names: dict[str, int],
+) -> None:
+    """Checks between tasks: references, and contacts that would over-constrain a body."""
+    by_name = {s.name: s for s in specs}
+    all_names = list(names)
+    for spec in specs:
+        reader = readers[spec.name]
+        for other in spec.priorities:
+            if other not in names:
+                ctx.error(reader.priority_lines.get(other, spec.line), (
+                    f"<priority over=\"{other}\"> in task '{spec.name}' names no task of the "
+                    f"file; expected one of {expected_phrase(all_names)}"
+                    f"{_suggest(other, all_names)}"
+                ))
+        if spec.type == "force" and spec.contact is not None:
+            contacts = [s.name for s in specs if s.is_contact]
+            target = by_name.get(spec.contact)
+            if target is None or not target.is_contact:
+                if spec.contact in names and target is None:
+                    continue  # that contact has problems of its own
+                what = "is not a contact task" if target is not None else \
+                    "names no contact task of the file"
+                expected = (f"one of {expected_phrase(contacts)}" if contacts
+                            else "the name of a contact task (the file has none)")
+                ctx.error(reader.contact_line, (
+                    f"<contact>{spec.contact}</contact> of force task '{spec.name}' {what}; "
+                    f"expected {expected}{_suggest(spec.contact, contacts)}"
+                ))
+    # contacts: no-motion rows of one rigid body must stay independent
+    bodies: dict[int, list[TaskSpec]] = {}
+    for spec in specs:
+        if spec.is_contact and spec.no_motion and spec.frame is not None:
+            bodies.setdefault(ctx.frame_parent(spec.frame), []).append(spec)
+    for group in bodies.values():
+        if len(group) < 2:
+            continue
+        for spec in group:  # implicit hard point contacts sharing a body become soft
+            if spec.type == "pointcontact" and spec.name not in ctx.explicit_hard:
+                spec.hard = False
+        hard = [s for s in group if s.hard]
+        if len(hard) > 1:
+            listing = ", ".join(f"'{s.name}' (line {s.line})" for s in hard)
+            ctx.error(hard[1].line, (
+                f"contacts {listing} are all hard on the same rigid body (segment "
+                f"'{hard[1].frame}'): their no-motion rows are linearly dependent and QP "
+                "solvers reject them; expected at most one hard contact per body (one "
+                "planarcontact for a flat foot, or hard=\"false\" on the point contacts)"
+            ))
+    # a contact whose normal points down at home: probably the wrong convention
+    for spec in specs:
+        if not spec.is_contact or spec.frame is None:
+            continue
+        R = ctx.home_rotation(spec.frame) @ quat_to_matrix(
+            quat_wxyz_to_xyzw(spec.offset_orientation))
+        if R[2, 2] < -0.5:
+            hint = ("normal=\"-z\" (OCRA's convention) is the default of pointcontact"
+                    if spec.type == "pointcontact" else "normal=\"+z\" is the default")
+            ctx.warn(spec.line, (
+                f"contact '{spec.name}' has its normal pointing down (world z "
+                f"{R[2, 2]:.2f}) at the robot's home posture, so the environment would pull "
+                f"the robot down; {hint}: check the offset rotation and the normal attribute"
+            ), TaskSetWarning)

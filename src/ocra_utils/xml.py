@@ -1,0 +1,663 @@
+"""lxml helpers: parse with true line numbers, validate against an XSD, report every problem.
+
+Three pieces, used by the XML task sets (:mod:`ocra_control.taskset`) and usable for any
+XML format of the project:
+
+* :func:`read_xml` parses a file name, a :class:`~pathlib.Path`, XML text or bytes. A document
+  may be one root element, or (as OCRA's task sets are) a flat sequence of top-level
+  elements: those are wrapped in a synthetic root element *on the same line*, so that every
+  element keeps its true ``sourceline``. DTDs and entities are refused (no XXE), nothing is
+  fetched from the network.
+* :class:`XmlSchema` validates a parsed tree against an XSD and turns libxml2's messages into
+  ``file:line: what is wrong; expected what`` sentences. It reads the XSD itself to know,
+  for every element, the children and attributes it may have and what each value must look
+  like (from the ``xs:documentation`` of the types), so that unknown names come with close
+  matches.
+* :class:`Problems` collects ``(line, message)`` pairs and raises them all at once as one
+  :class:`~ocra_utils.errors.TaskSetError` (``problems`` holds one ``file:line: message``
+  string per problem, sorted by line).
+
+Only the first *syntax* error of a document is reported (libxml2's later messages are almost
+always consequences of the first); *schema* errors are all reported.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from lxml import etree
+
+from .errors import TaskSetError, close_matches
+
+__all__ = [
+    "AttributeInfo",
+    "ElementInfo",
+    "Problems",
+    "XmlDocument",
+    "XmlSchema",
+    "expected_phrase",
+    "read_xml",
+]
+
+_XS = "{http://www.w3.org/2001/XMLSchema}"
+
+#: What the XSD built-in types accept, in words.
+_BUILTIN_DOCS = {
+    "double": "a number (like 10, 0.5 or 1e-3)",
+    "float": "a number (like 10, 0.5 or 1e-3)",
+    "decimal": "a decimal number",
+    "integer": "an integer",
+    "int": "an integer",
+    "nonNegativeInteger": "an integer >= 0",
+    "positiveInteger": "an integer >= 1",
+    "boolean": "true or false",
+    "string": "text",
+    "token": "text",
+    "NMTOKEN": "a name without spaces",
+}
+
+
+def expected_phrase(options: Iterable[str], quote: str = "'") -> str:
+    """``'a', 'b' or 'c'`` (or ``<a>, <b> or <c>`` with ``quote="<>"``)."""
+    opts = [f"<{o}>" if quote == "<>" else f"{quote}{o}{quote}" for o in options]
+    if not opts:
+        return "nothing"
+    if len(opts) == 1:
+        return opts[0]
+    return ", ".join(opts[:-1]) + " or " + opts[-1]
+
+
+def _did_you_mean(name: str, candidates: Iterable[str], quote: str = "'") -> str:
+    found = close_matches(name, candidates)
+    if not found:
+        return ""
+    return " (did you mean " + expected_phrase(found, quote) + "?)"
+
+
+# ====================================================================== problems
+class Problems:
+    """Collects the problems of one document and raises them together.
+
+    Args:
+        source: the file name (or ``"<string>"``) that prefixes every message.
+    """
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+        self._items: list[tuple[int | None, str]] = []
+
+    def add(self, line: int | None, message: str) -> None:
+        """Record ``message`` (``what is wrong; expected what``) at 1-based ``line``."""
+        item = (line, message)
+        if item not in self._items:
+            self._items.append(item)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __bool__(self) -> bool:
+        return bool(self._items)
+
+    @property
+    def lines(self) -> set[int]:
+        """The lines that have at least one problem."""
+        return {line for line, _ in self._items if line is not None}
+
+    def messages(self) -> list[str]:
+        """``file:line: message`` strings, sorted by line (stable)."""
+        def key(item: tuple[int | None, str]) -> int:
+            return -1 if item[0] is None else item[0]
+
+        out = []
+        for line, msg in sorted(self._items, key=key):
+            where = self.source if line is None else f"{self.source}:{line}"
+            out.append(f"{where}: {msg}")
+        return out
+
+    def error(self) -> TaskSetError:
+        """One :class:`TaskSetError` carrying every problem (call only when there are some)."""
+        def key(item: tuple[int | None, str]) -> int:
+            return -1 if item[0] is None else item[0]
+
+        first_line, first_msg = sorted(self._items, key=key)[0]
+        return TaskSetError(first_msg, self.source, first_line, problems=self.messages())
+
+    def raise_if_any(self) -> None:
+        """Raise :meth:`error` if a problem was recorded."""
+        if self._items:
+            raise self.error()
+
+
+# ====================================================================== reading
+@dataclass
+class XmlDocument:
+    """A parsed document.
+
+    Attributes:
+        root: the root element (the synthetic one when ``wrapped``).
+        source: the file name, or ``"<string>"`` for text.
+        wrapped: whether the top-level elements were wrapped in a synthetic root.
+    """
+
+    root: etree._Element
+    source: str
+    wrapped: bool
+
+
+_DECL = re.compile(rb"\A(\xef\xbb\xbf)?<\?xml\b.*?\?>", re.DOTALL)
+_DOCTYPE = re.compile(rb"<!DOCTYPE", re.IGNORECASE)
+
+
+def _load_bytes(source: str | bytes | Path) -> tuple[bytes, str]:
+    """The document's bytes and its name for messages."""
+    if isinstance(source, bytes):
+        return source, "<string>"
+    if isinstance(source, str) and "<" in source:
+        data = source.encode("utf-8")
+        match = _DECL.match(data)
+        if match:  # the text is already decoded: its encoding declaration no longer holds
+            decl = match.group(0)
+            data = b'<?xml version="1.0" encoding="UTF-8"?>' + b"\n" * decl.count(b"\n") + \
+                data[match.end():]
+        return data, "<string>"
+    if not isinstance(source, (str, Path)):
+        raise TaskSetError(
+            f"cannot read a task set from a {type(source).__name__}; expected a file path, "
+            "XML text or bytes"
+        )
+    path = Path(source)
+    try:
+        return path.read_bytes(), str(source)
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise TaskSetError(
+            f"cannot read the file ({reason}); expected the path of a readable XML file",
+            source=str(source),
+        ) from None
+
+
+def _line_of(data: bytes, offset: int) -> int:
+    return data.count(b"\n", 0, offset) + 1
+
+
+def _parser() -> etree.XMLParser:
+    # a fresh parser per document: lxml's error log belongs to the parser
+    return etree.XMLParser(
+        resolve_entities=False, no_network=True, load_dtd=False, dtd_validation=False,
+        huge_tree=False, remove_comments=False, remove_pis=False,
+    )
+
+
+_MISMATCH = re.compile(r"Opening and ending tag mismatch: (\S+) line (\d+) and (\S+)")
+_PREMATURE = re.compile(r"Premature end of data in tag (\S+) line (\d+)")
+_ENTITY = re.compile(r"Entity '([^']*)' not defined")
+
+
+_COMMENTS = re.compile(rb"<!--.*?-->|<!\[CDATA\[.*?\]\]>|<\?.*?\?>", re.DOTALL)
+_TAGS = re.compile(rb"<(/?)([A-Za-z_][\w.\-:]*)(?:\s[^<>]*?)?(/?)>")
+
+
+def _open_before(data: bytes, line: int) -> list[str]:
+    """Names of the elements still open at the start of ``line`` (a light tag scan)."""
+    cut = 0
+    for _ in range(line - 1):
+        nxt = data.find(b"\n", cut)
+        if nxt < 0:
+            break
+        cut = nxt + 1
+    head = _COMMENTS.sub(lambda m: b"\n" * m.group(0).count(b"\n"), data[:cut])
+    stack: list[str] = []
+    for closing, name, empty in _TAGS.findall(head):
+        tag = name.decode("utf-8", "replace")
+        if empty:
+            continue
+        if not closing:
+            stack.append(tag)
+        elif tag in stack:
+            while stack and stack.pop() != tag:
+                pass
+    return stack
+
+
+def _syntax_problem(
+    err: etree._LogEntry, wrapped: bool, wrapper: str, last_line: int, data: bytes
+) -> tuple[int, str]:
+    """One libxml2 syntax error as ``(line, message)``."""
+    msg = err.message.strip()
+    line = err.line or 1
+    kind = err.type_name
+    m = _MISMATCH.match(msg)
+    if m:
+        opened, opened_line, closing = m.group(1), int(m.group(2)), m.group(3)
+        if wrapped and closing == wrapper and line >= last_line:
+            return opened_line, (
+                f"element <{opened}> is not closed (found the end of the file); expected "
+                f"</{opened}>, or a self-closing <{opened} ... />"
+            )
+        still_open = _open_before(data, line)
+        if closing not in still_open[:-1]:  # closes nothing that is open: a stray tag
+            return line, (
+                f"closing tag </{closing}> matches no open element (<{opened}>, opened on "
+                f"line {opened_line}, is the innermost); expected </{opened}>, or no closing tag"
+            )
+        return opened_line, (
+            f"element <{opened}> is not closed (found </{closing}> on line {line}); expected "
+            f"</{opened}>, or a self-closing <{opened} ... />"
+        )
+    m = _PREMATURE.match(msg)
+    if m:
+        tag, opened_line = m.group(1), int(m.group(2))
+        return opened_line, (
+            f"element <{tag}> is not closed before the end of the file; expected </{tag}>"
+        )
+    m = _ENTITY.match(msg)
+    if m:
+        return line, (
+            f"unknown entity '&{m.group(1)};'; expected one of &amp; &lt; &gt; &quot; &apos; "
+            "or a character reference like &#176;"
+        )
+    if kind == "ERR_HYPHEN_IN_COMMENT" or "Double hyphen within comment" in msg:
+        return line, "'--' inside a comment; expected comments without '--' (XML forbids it)"
+    if kind == "ERR_COMMENT_NOT_FINISHED" or "Comment not terminated" in msg:
+        return line, "a comment is not closed; expected '-->' at its end"
+    if kind == "ERR_DOCUMENT_EMPTY":
+        return line, "the document has no element; expected XML elements"
+    if kind == "ERR_ATTRIBUTE_REDEFINED":
+        return line, f"an attribute is given twice ({msg}); expected each attribute once"
+    if kind in ("ERR_LT_IN_ATTRIBUTE", "ERR_ATTRIBUTE_NOT_FINISHED", "ERR_SPACE_REQUIRED",
+                "ERR_ATTRIBUTE_WITHOUT_VALUE", "ERR_ATTRIBUTE_NOT_STARTED"):
+        return line, (
+            f"malformed attribute ({msg}); expected name=\"value\" with the value in quotes "
+            "and '<' written as &lt;"
+        )
+    if kind == "ERR_DOCUMENT_END":
+        return line, (
+            "unexpected content after the end of the document (a stray closing tag?); "
+            "expected every element to be opened before it is closed"
+        )
+    if kind == "ERR_NAME_REQUIRED" or kind == "ERR_GT_REQUIRED":
+        return line, f"malformed tag ({msg}); expected <name attribute=\"value\" ...>"
+    return line, f"malformed XML ({msg}); expected well-formed XML"
+
+
+def _parse(data: bytes, source: str, wrapped: bool, wrapper: str) -> etree._Element:
+    parser = _parser()
+    try:
+        root = etree.fromstring(data, parser)
+    except etree.XMLSyntaxError as exc:
+        entries = list(parser.error_log) or list(exc.error_log)[-1:]
+        problems = Problems(source)
+        last = data.count(b"\n") + 1
+        if entries:
+            line, msg = _syntax_problem(entries[0], wrapped, wrapper, last, data)
+        else:
+            line, msg = (exc.lineno or 1), f"malformed XML ({exc.msg}); expected well-formed XML"
+        problems.add(line, msg)
+        raise problems.error() from None
+    if root is None:
+        raise TaskSetError("the document has no element; expected XML elements", source, 1)
+    return root
+
+
+def read_xml(
+    source: str | bytes | Path, *, root_tag: str, item_tag: str | None = None
+) -> XmlDocument:
+    """Parse a document whose root is ``<root_tag>``, or a sequence of ``<item_tag>`` elements.
+
+    Args:
+        source: a path (``str`` without ``<`` or :class:`~pathlib.Path`), XML text, or bytes.
+        root_tag: the expected root element.
+        item_tag: if given, documents made of one or several top-level ``<item_tag>``
+            elements are accepted and wrapped in a synthetic ``<root_tag>`` (its
+            ``wrapped`` flag is set). Line numbers stay those of the source.
+
+    Raises:
+        TaskSetError: unreadable file, DTD, syntax error (the first one), or a root element
+            that is neither ``root_tag`` nor ``item_tag``.
+    """
+    data, name = _load_bytes(source)
+    if not data.strip():
+        raise TaskSetError(
+            f"the document is empty; expected a <{root_tag}> element"
+            + (f" or <{item_tag}> elements" if item_tag else ""),
+            name, 1,
+        )
+    m = _DOCTYPE.search(data)
+    if m:
+        raise TaskSetError(
+            "DOCTYPE declarations are not allowed (no DTDs, no custom entities); expected "
+            "plain XML", name, _line_of(data, m.start()),
+        )
+    try:
+        root = _parse(data, name, False, root_tag)
+    except TaskSetError as exc:
+        if item_tag is None or "unexpected content after the end" not in str(exc):
+            raise
+        root = None  # several top-level elements: wrap them below
+    if root is not None and root.tag == root_tag:
+        return XmlDocument(root, name, False)
+    if root is not None and root.tag != item_tag:
+        tag = root.tag if isinstance(root.tag, str) else "?"
+        expected = [root_tag] + ([item_tag] if item_tag else [])
+        raise TaskSetError(
+            f"unknown root element <{tag}>; expected <{root_tag}>"
+            + (f" or top-level <{item_tag}> elements" if item_tag else "")
+            + _did_you_mean(tag, expected, "<>"),
+            name, root.sourceline,
+        )
+    # wrap: open the synthetic root right after the XML declaration, on the same line
+    m = _DECL.match(data)
+    cut = m.end() if m else (3 if data.startswith(b"\xef\xbb\xbf") else 0)
+    wrapped_data = data[:cut] + f"<{root_tag}>".encode() + data[cut:] + f"</{root_tag}>".encode()
+    root = _parse(wrapped_data, name, True, root_tag)
+    for child in root:
+        if child.tag == root_tag:
+            raise TaskSetError(
+                f"<{root_tag}> must be the only top-level element; expected either one "
+                f"<{root_tag}> root or top-level <{item_tag}> elements, not both",
+                name, child.sourceline,
+            )
+    return XmlDocument(root, name, True)
+
+
+# ====================================================================== schema
+@dataclass
+class AttributeInfo:
+    """One attribute an element may have: its type name, what it accepts, whether required."""
+
+    name: str
+    type: str
+    doc: str
+    required: bool = False
+
+
+@dataclass
+class ElementInfo:
+    """What the schema allows for one element (found by its path from the root)."""
+
+    path: str
+    children: list[str] = field(default_factory=list)
+    attributes: dict[str, AttributeInfo] = field(default_factory=dict)
+    text_type: str | None = None
+    text_doc: str = ""
+    doc: str = ""
+
+
+def _copy_tree(root: etree._Element) -> etree._Element:
+    """A deep copy of ``root`` in a document of its own (source lines are kept)."""
+    import copy
+
+    return copy.deepcopy(root)
+
+
+def _local(type_name: str) -> str:
+    return type_name.split(":", 1)[1] if ":" in type_name else type_name
+
+
+def _documentation(node: etree._Element) -> str:
+    doc = node.find(f"{_XS}annotation/{_XS}documentation")
+    if doc is None or not doc.text:
+        return ""
+    return " ".join(doc.text.split())
+
+
+class XmlSchema:
+    """An XSD, ready to validate trees and to explain what each element may contain.
+
+    Args:
+        path: the ``.xsd`` file (no namespace, named types referenced with ``type="name"``).
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        doc = etree.parse(str(self.path), _parser())
+        self.schema = etree.XMLSchema(doc)
+        xsd = doc.getroot()
+        self._complex = {t.get("name"): t for t in xsd.findall(f"{_XS}complexType")}
+        self._simple = {t.get("name"): t for t in xsd.findall(f"{_XS}simpleType")}
+        self._groups = {g.get("name"): g for g in xsd.findall(f"{_XS}attributeGroup")}
+        self.elements: dict[str, ElementInfo] = {}
+        for decl in xsd.findall(f"{_XS}element"):
+            self._walk(decl, "", 0)
+
+    # ------------------------------------------------------------------ index
+    def type_doc(self, type_name: str | None) -> str:
+        """What values of ``type_name`` look like, in words."""
+        if not type_name:
+            return "text"
+        local = _local(type_name)
+        node = self._simple.get(local)
+        if node is not None:
+            doc = _documentation(node)
+            if doc:
+                return doc
+            restriction = node.find(f"{_XS}restriction")
+            if restriction is not None:
+                values = [e.get("value") for e in restriction.findall(f"{_XS}enumeration")]
+                if values:
+                    return expected_phrase(values)
+                return self.type_doc(restriction.get("base"))
+            if node.find(f"{_XS}list") is not None:
+                item = node.find(f"{_XS}list").get("itemType")
+                return f"a list of {self.type_doc(item)} separated by spaces"
+        return _BUILTIN_DOCS.get(local, local)
+
+    def _attributes(self, node: etree._Element, out: dict[str, AttributeInfo]) -> None:
+        for child in node:
+            if child.tag == f"{_XS}attribute":
+                name = child.get("name")
+                typ = child.get("type", "xs:string")
+                doc = _documentation(child)
+                out[name] = AttributeInfo(
+                    name, typ, doc or self.type_doc(typ), child.get("use") == "required"
+                )
+            elif child.tag == f"{_XS}attributeGroup" and child.get("ref"):
+                group = self._groups.get(_local(child.get("ref")))
+                if group is not None:
+                    self._attributes(group, out)
+
+    def _particles(self, node: etree._Element) -> list[etree._Element]:
+        out = []
+        for child in node:
+            if child.tag == f"{_XS}element":
+                out.append(child)
+            elif child.tag in (f"{_XS}sequence", f"{_XS}choice", f"{_XS}all"):
+                out.extend(self._particles(child))
+        return out
+
+    def _walk(self, decl: etree._Element, parent: str, depth: int) -> None:
+        name = decl.get("name")
+        path = f"{parent}/{name}" if parent else name
+        info = ElementInfo(path, doc=_documentation(decl))
+        self.elements[path] = info
+        if depth > 16:
+            return
+        ctype = decl.find(f"{_XS}complexType")
+        typ = decl.get("type")
+        if ctype is None and typ is not None and _local(typ) in self._complex:
+            ctype = self._complex[_local(typ)]
+        if ctype is None:
+            info.text_type = typ or "xs:string"
+            info.text_doc = self.type_doc(info.text_type)
+            return
+        self._attributes(ctype, info.attributes)
+        simple = ctype.find(f"{_XS}simpleContent")
+        if simple is not None:
+            ext = simple.find(f"{_XS}extension")
+            if ext is not None:
+                info.text_type = ext.get("base")
+                info.text_doc = self.type_doc(info.text_type)
+                self._attributes(ext, info.attributes)
+            return
+        children = self._particles(ctype)
+        info.children = [c.get("name") for c in children]
+        for child in children:
+            self._walk(child, path, depth + 1)
+
+    def info(self, path: str) -> ElementInfo | None:
+        """The :class:`ElementInfo` of an element path like ``taskset/task/params``."""
+        return self.elements.get(path)
+
+    # ------------------------------------------------------------------ validation
+    def validate(self, root: etree._Element, problems: Problems) -> list[etree._Element]:
+        """Validate ``root``; add one problem per schema error; return the faulty elements.
+
+        libxml2 stops checking the siblings that follow an element it did not expect, so the
+        validation runs again on a copy without those elements (a few rounds at most) until
+        every problem is found. ``root`` itself is never modified.
+        """
+        if self.schema.validate(root.getroottree()):
+            return []
+        copy = _copy_tree(root)
+        origin = dict(zip(copy.iter(), root.iter(), strict=True))
+        tree = copy.getroottree()
+        faulty: list[etree._Element] = []
+        seen: set[tuple[int, str, str]] = set()
+        for _round in range(20):
+            if self.schema.validate(tree):
+                break
+            unexpected = []
+            for err in self.schema.error_log:
+                element = None
+                if err.path:
+                    try:
+                        found = tree.xpath(err.path)
+                    except etree.XPathError:
+                        found = []
+                    if found and isinstance(found[0], etree._Element):
+                        element = found[0]
+                if element is not None:
+                    faulty.append(origin.get(element, element))
+                    if "This element is not expected" in err.message:
+                        unexpected.append(element)
+                line, key, message = self._explain(err, element)
+                tag = (line, key, str(id(origin.get(element, element))))
+                if tag in seen:
+                    continue
+                seen.add(tag)
+                problems.add(line, message)
+            removable = [e for e in unexpected if e.getparent() is not None]
+            if not removable:
+                break
+            for element in removable:
+                element.getparent().remove(element)
+        return faulty
+
+    _ATTR = re.compile(r"^Element '([^']+)', attribute '([^']+)': (.*)$", re.DOTALL)
+    _ELEM = re.compile(r"^Element '([^']+)': (.*)$", re.DOTALL)
+
+    def _explain(
+        self, err: etree._LogEntry, element: etree._Element | None
+    ) -> tuple[int, str, str]:
+        """``(line, dedup key, message)`` for one schema error."""
+        msg = " ".join(err.message.split())
+        line = err.line or (element.sourceline if element is not None else 1)
+        path = re.sub(r"\[\d+\]", "", err.path or "").strip("/")
+        info = self.info(path)
+        parent_info = self.info(path.rsplit("/", 1)[0]) if "/" in path else None
+        m = self._ATTR.match(msg)
+        if m:
+            el, attr, rest = m.groups()
+            return line, f"@{attr}", self._attribute_message(el, attr, rest, info, element)
+        m = self._ELEM.match(msg)
+        if m:
+            el, rest = m.groups()
+            required = re.match(r"The attribute '([^']+)' is required but missing", rest)
+            if required:
+                attr = required.group(1)
+                return line, f"@{attr}", self._attribute_message(el, attr, rest, info, element)
+            textual = ("is not a valid value" in rest or "[facet" in rest
+                       or "Element content is not allowed" in rest)
+            key = "text" if textual else rest
+            return line, key, self._element_message(el, rest, info, parent_info, path)
+        return line, "", f"{msg}; expected a document that follows the schema"
+
+    def _attribute_message(
+        self, el: str, attr: str, rest: str, info: ElementInfo | None,
+        element: etree._Element | None,
+    ) -> str:
+        allowed = list(info.attributes) if info else []
+        if "is not allowed" in rest:
+            if not allowed:
+                return f"<{el}> takes no attributes, got {attr}=\"...\"; expected <{el}> alone"
+            return (
+                f"unknown attribute '{attr}' on <{el}>; expected "
+                f"{expected_phrase(allowed)}{_did_you_mean(attr, allowed)}"
+            )
+        if "is required but missing" in rest:
+            doc = info.attributes[attr].doc if info and attr in info.attributes else "a value"
+            return f"<{el}> has no '{attr}' attribute; expected {attr}=\"...\" ({doc})"
+        value = element.get(attr) if element is not None else None
+        doc = info.attributes[attr].doc if info and attr in info.attributes else "a valid value"
+        target = f"attribute {attr}=\"{value}\" of <{el}>" if value is not None else \
+            f"attribute '{attr}' of <{el}>"
+        return self._value_message(target, rest, doc)
+
+    def _value_message(self, target: str, rest: str, doc: str) -> str:
+        m = re.search(r"\[facet '(\w+)'\] The value '([^']*)' (.*)", rest)
+        if m:
+            facet, _value, tail = m.groups()
+            if facet in ("minInclusive", "minExclusive", "maxInclusive", "maxExclusive"):
+                bound = re.search(r"\('([^']*)'\)", tail)
+                limit = bound.group(1) if bound else "?"
+                words = {
+                    "minInclusive": f"is below the minimum {limit}",
+                    "minExclusive": f"must be greater than {limit}",
+                    "maxInclusive": f"is above the maximum {limit}",
+                    "maxExclusive": f"must be less than {limit}",
+                }[facet]
+                return f"{target} {words}; expected {doc}"
+            if facet == "enumeration":
+                return f"{target} is not an allowed value; expected {doc}"
+            if facet in ("pattern", "minLength", "maxLength", "length"):
+                return f"{target} has the wrong form; expected {doc}"
+        return f"{target} is not valid; expected {doc}"
+
+    def _element_message(
+        self, el: str, rest: str, info: ElementInfo | None, parent: ElementInfo | None,
+        path: str,
+    ) -> str:
+        parent_name = parent.path.rsplit("/", 1)[-1] if parent else None
+        if "This element is not expected" in rest:
+            allowed = list(dict.fromkeys(parent.children)) if parent else []
+            where = f" inside <{parent_name}>" if parent_name else ""
+            if not allowed:
+                return f"element <{el}> is not allowed{where}; expected no child elements"
+            known = info is not None
+            what = f"element <{el}> is not allowed here" if known else f"unknown element <{el}>"
+            return (
+                f"{what}{where}; expected {expected_phrase(allowed, '<>')}"
+                f"{'' if known else _did_you_mean(el, allowed, '<>')}"
+            )
+        if "No matching global declaration" in rest:
+            roots = [p for p in self.elements if "/" not in p]
+            return (
+                f"unknown root element <{el}>; expected {expected_phrase(roots, '<>')}"
+                f"{_did_you_mean(el, roots, '<>')}"
+            )
+        if "Missing child element" in rest:
+            want = re.search(r"Expected is \( ?(.*?) ?\)", rest)
+            names = [n.strip() for n in want.group(1).split(",")] if want else []
+            return f"<{el}> is missing a child element; expected {expected_phrase(names, '<>')}"
+        if "element-only" in rest:
+            kids = info.children if info else []
+            return (
+                f"<{el}> must contain only elements, not text; expected "
+                f"{expected_phrase(kids, '<>')} elements"
+            )
+        if "Element content is not allowed" in rest and "simple" in rest:
+            doc = info.text_doc if info else "text"
+            return f"<{el}> must contain text only, not elements; expected {doc}"
+        if "content type is empty" in rest:
+            return f"<{el}> must be empty; expected <{el} ... /> with attributes only"
+        if "is not a valid value" in rest or "[facet" in rest:
+            doc = info.text_doc if info and info.text_doc else "a valid value"
+            value = re.search(r"The value '([^']*)'", rest) or re.match(r"'([^']*)'", rest)
+            if "minLength" in rest and "length of '0'" in rest:
+                return f"<{el}> is empty; expected {doc}"
+            shown = f" '{value.group(1)}'" if value else ""
+            return self._value_message(f"the text{shown} of <{el}>", rest, doc)
+        return f"<{el}>: {rest}; expected what the schema allows for {path}"

@@ -1,0 +1,53 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!--
+  iCub standing on both feet and reaching forward with its right hand.
+
+  As icub_standing.xml (contacts, CoM, torso, posture, left hand hold), but the right hand
+  has a target about 10 cm from its home position: it gets there in well under 2 s while the
+  CoM and the feet stay put.
+
+  ocra-taskset check tasksets/icub_reaching.xml
+-->
+<taskset robot="icub">
+  <task name="l_sole" type="planarcontact">
+    <params mu="0.3"/>
+    <segment>l_sole</segment>
+    <offset x="0.1065" y="0.041" z="0"/>
+    <offset x="0.1065" y="-0.031" z="0"/>
+    <offset x="-0.0535" y="-0.031" z="0"/>
+    <offset x="-0.0535" y="0.041" z="0"/>
+  </task>
+  <task name="r_sole" type="planarcontact">
+    <params mu="0.3"/>
+    <segment>r_sole</segment>
+    <offset x="0.1065" y="0.031" z="0"/>
+    <offset x="0.1065" y="-0.041" z="0"/>
+    <offset x="-0.0535" y="-0.041" z="0"/>
+    <offset x="-0.0535" y="0.031" z="0"/>
+  </task>
+
+  <task name="com" type="com">
+    <params kp="400" weight="100"/>
+  </task>
+
+  <!-- this iCub variant has no 'torso' frame: the chest carries the torso orientation -->
+  <task name="torso" type="orientation">
+    <params kp="20" weight="1"/>
+    <segment>chest</segment>
+  </task>
+
+  <task name="posture" type="fullposture">
+    <params kp="10" weight="0.01"/>
+  </task>
+
+  <!-- the reach: 10 cm forward, in and up from the home posture (world frame, metres) -->
+  <task name="r_hand" type="cartesian">
+    <params kp="100" weight="100"/>
+    <segment>r_hand</segment>
+    <desired x="0.30" y="-0.15" z="0.66"/>
+  </task>
+  <task name="l_hand" type="cartesian">
+    <params kp="100" weight="100"/>
+    <segment>l_hand</segment>
+  </task>
+</taskset>
