@@ -8,7 +8,15 @@ A cycle reads::
 
 from .constraints import JointLimits, JointVelocityLimits, TorqueLimits
 from .contacts import Contact, ContactSet, PlanarContact, PointContact, rectangle_corners
-from .controllers import ControllerResult, ControllerStatus, WholeBodyController, WocraController
+from .controllers import (
+    CascadeController,
+    ControllerResult,
+    ControllerStatus,
+    HocraController,
+    HybridController,
+    WholeBodyController,
+    WocraController,
+)
 from .formulation import Formulation
 from .model import RobotModel
 from .tasks import (
@@ -24,15 +32,26 @@ from .tasks import (
     Task,
     TorqueTask,
 )
+from .taskset import (
+    TaskSet,
+    TaskSetWarning,
+    TaskSpec,
+    add_taskset,
+    build_tasks,
+    dump_taskset,
+    load_taskset,
+)
 from .trajectories import (
     LinearInterpolationTrajectory,
     MinimumJerkTrajectory,
     Trajectory,
     TrajectorySample,
 )
+from .transitions import TransitionManager, TransitionsMixin
 
 __all__ = [
     "CartesianTask",
+    "CascadeController",
     "CoMTask",
     "Contact",
     "ContactForceTask",
@@ -41,6 +60,8 @@ __all__ = [
     "ControllerStatus",
     "Formulation",
     "FullPostureTask",
+    "HocraController",
+    "HybridController",
     "JointLimits",
     "JointVelocityLimits",
     "LinearInterpolationTrajectory",
@@ -54,11 +75,20 @@ __all__ = [
     "PositionTask",
     "RobotModel",
     "Task",
+    "TaskSet",
+    "TaskSetWarning",
+    "TaskSpec",
     "TorqueLimits",
     "TorqueTask",
     "Trajectory",
     "TrajectorySample",
+    "TransitionManager",
+    "TransitionsMixin",
     "WholeBodyController",
     "WocraController",
+    "add_taskset",
+    "build_tasks",
+    "dump_taskset",
+    "load_taskset",
     "rectangle_corners",
 ]

@@ -6,18 +6,32 @@ The QP (:class:`QPProblem`), what a solve returns (:class:`QPSolution`,
 """
 
 from .assembly import BlockMap, QPAssembler, VariableLayout
+from .prioritization import (
+    GeneralizedHierarchicalStrategy,
+    HierarchicalStrategy,
+    PrioritizationStrategy,
+    PrioritizedProblem,
+    PrioritizedSolution,
+    WeightedStrategy,
+)
 from .problem import QPProblem
 from .solution import QPSolution, SolveStatus
 from .solvers import QPSolver, WorkingSetSolver, available_solvers, get_solver
 
 __all__ = [
     "BlockMap",
+    "GeneralizedHierarchicalStrategy",
+    "HierarchicalStrategy",
+    "PrioritizationStrategy",
+    "PrioritizedProblem",
+    "PrioritizedSolution",
     "QPAssembler",
     "QPProblem",
     "QPSolution",
     "QPSolver",
     "SolveStatus",
     "VariableLayout",
+    "WeightedStrategy",
     "WorkingSetSolver",
     "available_solvers",
     "get_solver",

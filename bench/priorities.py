@@ -1,0 +1,165 @@
+"""Per-cycle cost of the prioritization strategies on the iCub standing problem.
+
+The problem (as ``tests/control/helpers.py: icub_standing``): iCub on two feet (planar
+contacts, 4 corner points each, mu 0.3), a CoM task tracking a +-3 cm lateral sinusoid at
+0.5 Hz, a full posture task, a torso (chest) orientation task, both hands' position tasks,
+torque limits and joint position/velocity limits on. Levels for the hierarchical
+controllers: contacts and CoM 0, hands 1, posture and torso 2. Each configuration runs
+``--cycles`` cycles at dt = 1 ms from the home posture, integrating the QP's own
+accelerations, and reports medians and 95th percentiles in microseconds of:
+
+* ``level0``, ``level1``, ``level2``: each level's reduced problem and solve (``timings``),
+* ``assembly``: the QP data (constraints, regularisation, task rows mapped onto ``x``),
+* ``solve``: everything after the assembly (all levels, nullspaces, checks),
+* ``cycle``: model update + ``compute()`` (what a 1 kHz loop must fit in),
+
+and ``ratio``, the cycle median over the weighted controller's in the same run. Rows:
+
+* ``wocra``: :class:`WocraController`, one QP (the baseline);
+* ``hocra``: :class:`HocraController`, three levels;
+* ``hybrid``: :class:`HybridController`, the same three levels as coefficients (binary);
+* ``hybrid-soft``: the hybrid with ``alpha(hands, posture) = 0.5`` (a stage per hand);
+* ``hocra-qp``: HOCRA with the unconstrained shortcut and the working set off (every level
+  a full QP), to show what they buy.
+
+    python bench/priorities.py                 # table
+    python bench/priorities.py --cycles 5000 --solver daqp
+    python bench/priorities.py --json          # one JSON object
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+import numpy as np
+import pinocchio as pin
+
+from ocra_control import (
+    CoMTask,
+    FullPostureTask,
+    HocraController,
+    HybridController,
+    OrientationTask,
+    PlanarContact,
+    PositionTask,
+    WocraController,
+)
+from ocra_icub import load_model
+
+LEVELS = {"com": 0, "r_hand": 1, "l_hand": 1, "posture": 2, "torso": 2}
+PHASES = ("level0", "level1", "level2", "assembly", "solve", "cycle")
+CONFIGS = ("wocra", "hocra", "hybrid", "hybrid-soft", "hocra-qp")
+
+
+def build(model, config: str, solver: str, formulation: str):
+    """The iCub standing controller of the module docstring for one configuration."""
+    kwargs = {"solver": solver, "formulation": formulation}
+    if config == "wocra":
+        ctrl = WocraController(model, **kwargs)
+    elif config.startswith("hybrid"):
+        ctrl = HybridController(model, **kwargs)
+    else:
+        shortcuts = config != "hocra-qp"
+        ctrl = HocraController(model, fast_path=shortcuts, working_set=shortcuts, **kwargs)
+    for sole in model.sole_frames:
+        ctrl.add_task(PlanarContact(sole, sole, model.sole_corners[sole], mu=0.3))
+    ctrl.add_task(CoMTask("com", kp=400.0, weight=100.0))
+    ctrl.add_task(FullPostureTask("posture", kp=10.0, weight=0.01))
+    ctrl.add_task(OrientationTask("torso", "chest", kp=20.0, weight=1.0))
+    ctrl.add_task(PositionTask("r_hand", "r_hand", kp=100.0, weight=100.0))
+    ctrl.add_task(PositionTask("l_hand", "l_hand", kp=100.0, weight=100.0))
+    if config != "wocra":
+        for name, level in LEVELS.items():
+            ctrl.get_task(name).level = level
+    if config == "hybrid-soft":
+        ctrl.set_priority("r_hand", "posture", 0.5)
+        ctrl.set_priority("l_hand", "posture", 0.5)
+    return ctrl
+
+
+def run(config: str, cycles: int, solver: str, formulation: str,
+        dt: float = 1e-3) -> dict[str, object]:
+    """Run one configuration; return per-phase samples [s] and tracking figures."""
+    model = load_model()
+    q, v = model.home.copy(), np.zeros(model.nv)
+    model.update(q, v)
+    ctrl = build(model, config, solver, formulation)
+    com = ctrl.get_task("com")
+    com0 = model.com.copy()
+    samples = {p: np.zeros(cycles) for p in PHASES}
+    w = 2 * math.pi * 0.5
+    fallbacks, qp_levels, err2 = 0, 0, 0.0
+    for k in range(cycles):
+        t = k * dt
+        s, c = math.sin(w * t), math.cos(w * t)
+        com.set_desired(com0 + np.array((0.0, 0.03 * s, 0.0)), (0.0, 0.03 * w * c, 0.0),
+                        (0.0, -0.03 * w * w * s, 0.0))
+        t0 = time.perf_counter()
+        model.update(q, v)
+        result = ctrl.compute()
+        samples["cycle"][k] = time.perf_counter() - t0
+        for phase in PHASES[:-1]:
+            samples[phase][k] = result.timings.get(phase, 0.0)
+        fallbacks += not result.ok
+        solution = getattr(ctrl, "last_solution", None)
+        if solution is not None:
+            qp_levels += sum(stage.qp for stage in solution.stages)
+        err2 += float(np.sum((model.com - com.desired_position) ** 2))
+        v = v + result.dv * dt
+        q = pin.integrate(model.model, q, v * dt)
+    return {"samples": samples, "fallbacks": fallbacks, "qp_stages_per_cycle": qp_levels / cycles,
+            "com_rms_mm": 1e3 * math.sqrt(err2 / cycles)}
+
+
+def summarize(samples: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
+    """Median and p95 in microseconds per phase."""
+    return {
+        p: {"median_us": float(np.median(s) * 1e6), "p95_us": float(np.percentile(s, 95) * 1e6)}
+        for p, s in samples.items()
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cycles", type=int, default=2000)
+    parser.add_argument("--solver", default="quadprog")
+    parser.add_argument("--formulation", default="reduced", choices=("reduced", "full"))
+    parser.add_argument("--configs", nargs="*", default=list(CONFIGS), choices=CONFIGS)
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args(argv)
+    configs = list(dict.fromkeys(["wocra", *args.configs]))  # the baseline first
+    results = {}
+    for config in configs:
+        out = run(config, args.cycles, args.solver, args.formulation)
+        results[config] = {
+            **summarize(out["samples"]),
+            "fallbacks": out["fallbacks"],
+            "qp_stages_per_cycle": out["qp_stages_per_cycle"],
+            "com_rms_mm": out["com_rms_mm"],
+        }
+    base = results["wocra"]["cycle"]["median_us"]
+    for r in results.values():
+        r["ratio"] = r["cycle"]["median_us"] / base
+    if args.json:
+        json.dump({"cycles": args.cycles, "solver": args.solver,
+                   "formulation": args.formulation, "configurations": results},
+                  sys.stdout, indent=1)
+        print()
+        return 0
+    print(f"iCub standing, {args.cycles} cycles, {args.solver}/{args.formulation}, "
+          "microseconds (median / p95); ratio = cycle median / wocra's")
+    head = f"{'configuration':<13}" + "".join(f"{p:>15}" for p in PHASES)
+    print(head + f"{'ratio':>7}{'QPs/cyc':>8}{'CoM mm':>8}{'fallb.':>7}")
+    for name, r in results.items():
+        cells = "".join(f"{r[p]['median_us']:>8.0f} /{r[p]['p95_us']:>5.0f}" for p in PHASES)
+        print(f"{name:<13}{cells}{r['ratio']:>7.2f}{r['qp_stages_per_cycle']:>8.2f}"
+              f"{r['com_rms_mm']:>8.2f}{r['fallbacks']:>7d}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,355 @@
+"""HOCRA: the hierarchical whole-body controller (strict levels, weighted within a level).
+
+Tasks carry an integer ``level`` (0 highest; contacts usually at 0). Every cycle the
+controller solves the cascade of :class:`~ocra_optim.HierarchicalStrategy`: level ``k``
+
+.. math::
+
+    x_k^* = \\arg\\min_x \\sum_{i \\in \\text{level } k} \\tfrac12 \\| A_i x_{B_i} - r_i \\|^2_{W_i}
+          + \\tfrac12 (w_{dv} |dv|^2 + w_\\tau |\\tau|^2 + w_f |f|^2)
+
+subject to the hard constraints of :mod:`~ocra_control.controllers.base` (dynamics, hard
+contacts, friction, torque/position/velocity limits) and to ``A_j x = A_j x_j^*`` for every
+higher level ``j < k`` (their task values, hence their residuals, are kept). The torques
+are those of the lowest level's solution. The hard equalities and the held rows are
+eliminated (``x = x^* + Z y``) rather than passed to the QP backend; a level whose
+unconstrained minimiser satisfies every inequality needs no QP at all (see
+:mod:`ocra_optim.prioritization.hierarchical` and ``docs/prioritization.md``).
+
+Levels are read when the layout is built; changing a task's level (``task.level = 2``)
+rebuilds it at the next cycle. :meth:`HocraController.set_level` with a ``duration`` blends
+the solutions of the old and the new hierarchy instead (both feasible, so their convex
+combination is too), which makes the change smooth; the hybrid controller does it through
+its priority coefficients.
+
+The result is the weighted controller's plus ``level_residuals`` (per level, in level
+order, the weighted residual norm ``sqrt(sum w (A x - r)^2)`` at the solution) and the
+timings ``"level<L>"`` (seconds spent on each level's reduced problem and its solve).
+"""
+
+from __future__ import annotations
+
+import abc
+import time
+from collections.abc import Hashable
+from typing import Any
+
+import numpy as np
+
+from ocra_optim.prioritization import (
+    HierarchicalStrategy,
+    PrioritizationStrategy,
+    PrioritizedProblem,
+    PrioritizedSolution,
+)
+from ocra_optim.prioritization.base import gather
+
+from ..model import RobotModel
+from ..tasks.base import Task
+from ..transitions import Ramp, TransitionsMixin, _duration
+from .base import WholeBodyController
+from .result import ControllerResult
+
+__all__ = ["CascadeController", "HocraController"]
+
+_MAX_COMPONENTS = 4
+
+
+class CascadeController(TransitionsMixin, WholeBodyController):
+    """What the hierarchical and the hybrid controllers share.
+
+    The cost tasks are laid out in priority order (a subclass decides it) in three row
+    stacks (motion, torque, force rows); every cycle their rows are mapped onto the decision
+    vector ``x`` of the formulation and handed, with the regularisation and the hard
+    constraints, to a strategy of :mod:`ocra_optim.prioritization`.
+
+    Args:
+        model: the robot model.
+        rank_tol: relative rank tolerance of the hard equalities and of the held rows.
+        feas_tol: inequality violation accepted from an unconstrained stage minimiser.
+        fast_path: let stages skip the QP when their unconstrained minimiser is feasible.
+        working_set: give the QP backend only the inequality rows that matter (exact).
+        Other arguments: see :class:`~ocra_control.controllers.base.WholeBodyController`.
+    """
+
+    def __init__(
+        self,
+        model: RobotModel,
+        *,
+        rank_tol: float = 1e-9,
+        feas_tol: float = 1e-9,
+        fast_path: bool = True,
+        working_set: bool = True,
+        **kwargs: Any,
+    ) -> None:
+        super().__init__(model, **kwargs)
+        self.rank_tol = float(rank_tol)
+        self.feas_tol = float(feas_tol)
+        self._fast_path = bool(fast_path)
+        self._working_set = bool(working_set)
+        self._strategies: list[PrioritizationStrategy] = []
+        self._strategy_for_slot(0)  # validates the options now
+        self._blend_old: list[tuple[Hashable, float]] = []
+        self._blend_lambda = 1.0
+        self.last_solution: PrioritizedSolution | None = None
+
+    # ================================================================== strategies
+    @abc.abstractmethod
+    def _new_strategy(self, **options: Any) -> PrioritizationStrategy:
+        """A strategy configured with the controller's options."""
+
+    def _strategy_options(self) -> dict[str, Any]:
+        opts = {"check_inputs": False}
+        opts.update(self._solver_options)
+        return {
+            "solver_options": opts, "rank_tol": self.rank_tol, "feas_tol": self.feas_tol,
+            "fast_path": self._fast_path, "working_set": self._working_set,
+        }
+
+    def _strategy_for_slot(self, slot: int) -> PrioritizationStrategy:
+        while len(self._strategies) <= slot:
+            self._strategies.append(self._new_strategy(**self._strategy_options()))
+        return self._strategies[slot]
+
+    @property
+    def fast_path(self) -> bool:
+        """Whether stages try their unconstrained minimiser before the QP backend."""
+        return self._fast_path
+
+    @fast_path.setter
+    def fast_path(self, value: bool) -> None:
+        self._fast_path = bool(value)
+        for strategy in self._strategies:
+            strategy.fast_path = self._fast_path
+
+    def _solvers_changed(self) -> None:
+        self._strategies.clear()
+        self._strategy_for_slot(0)
+
+    def _reset_solvers(self) -> None:
+        super()._reset_solvers()
+        for strategy in self._strategies:
+            strategy.reset()
+
+    # ================================================================== layout
+    @abc.abstractmethod
+    def _priority_order(self, cost_tasks: list[Task]) -> list[Task]:
+        """The cost tasks in priority order (highest first)."""
+
+    def _layout_stacks(self, cost_tasks: list[Task]) -> None:
+        tasks = self._priority_order(cost_tasks)
+        self._terms = tasks
+        self._stacks = self._stacks_for(tasks)
+        motion, torque, force = self._stacks
+        offsets = (0, motion.size, motion.size + torque.size)
+        self._term_rows: dict[str, slice] = {}
+        for stack, off in zip(self._stacks, offsets, strict=True):
+            for name, rows in stack.rows.items():
+                self._term_rows[name] = slice(off + rows.start, off + rows.stop)
+        self._n_rows = offsets[2] + force.size
+        self._row_weights = np.zeros(self._n_rows)
+        self._empty = self._stacks_for([])
+        self._asm = self.new_assembler()
+        self._row_asm = self.new_assembler()
+        levels = sorted({t.level for t in tasks})
+        self._level_rows = [
+            (lv, gather([self._term_rows[t.name] for t in tasks if t.level == lv],
+                        self._n_rows))
+            for lv in levels
+        ]
+
+    def _assemble(self) -> PrioritizedProblem:
+        """The base problem (regularisation, hard constraints) and the task rows over x."""
+        asm = self._asm
+        asm.begin(*self.constraint_rows())
+        self.assemble_constraints(asm)
+        self.assemble_costs(asm, self._empty, regularize=True)
+        base = asm.problem()
+        rows = self._row_asm
+        rows.begin(eq_capacity=self._n_rows)
+        maps = self.maps
+        w = self._row_weights
+        start = 0
+        for stack, block in zip(self._stacks, (maps.dv, maps.tau, maps.f), strict=True):
+            if stack.size:
+                rows.add_equality(block, stack.A, stack.r)
+                w[start:start + stack.size] = stack.w
+                start += stack.size
+        mapped = rows.problem()
+        return PrioritizedProblem(base, mapped.A, mapped.b, w)
+
+    # ================================================================== solving
+    @abc.abstractmethod
+    def _snapshot(self) -> Hashable:
+        """The current priority configuration, frozen (for blended transitions)."""
+
+    @abc.abstractmethod
+    def _solve_config(
+        self, slot: int, problem: PrioritizedProblem, config: Hashable | None
+    ) -> PrioritizedSolution:
+        """Solve ``problem`` under ``config`` (None: the live configuration)."""
+
+    @abc.abstractmethod
+    def _stage_timing_key(self, label: str) -> str:
+        """The timings key a stage's seconds are added to."""
+
+    def _components(self) -> list[tuple[Hashable | None, float]]:
+        if not self._blend_old:
+            return [(None, 1.0)]
+        lam = self._blend_lambda
+        out: list[tuple[Hashable | None, float]] = [
+            (cfg, (1.0 - lam) * w) for cfg, w in self._blend_old
+        ]
+        out.append((None, lam))
+        return [(cfg, w) for cfg, w in out if w > 0.0]
+
+    def _solve(self) -> tuple[np.ndarray | None, dict[str, Any]]:
+        t0 = time.perf_counter()
+        problem = self._assemble()
+        t1 = time.perf_counter()
+        timings: dict[str, float] = {}
+        x: np.ndarray | None = None
+        total = 0.0
+        iterations = 0
+        notes: list[str] = []
+        live: PrioritizedSolution | None = None
+        for slot, (config, weight) in enumerate(self._components()):
+            sol = self._solve_config(slot, problem, config)
+            iterations += sol.iterations
+            if config is None:
+                live = sol
+                for stage in sol.stages:
+                    key = self._stage_timing_key(stage.label)
+                    timings[key] = timings.get(key, 0.0) + stage.seconds
+            if not sol.ok:
+                notes.append(sol.message)
+                continue
+            if sol.message:
+                notes.append(sol.message)
+            if weight == 1.0 and x is None:
+                x = sol.x
+            else:
+                x = sol.x * weight if x is None else x + sol.x * weight
+            total += weight
+        t2 = time.perf_counter()
+        self.last_solution = live
+        info: dict[str, Any] = {
+            "assembly": t1 - t0,
+            "solve": t2 - t1,
+            "iterations": iterations,
+            "message": "; ".join(notes) if notes else "solved",
+            "timings": timings,
+        }
+        if x is None or live is None or not live.ok:
+            return None, info
+        if total != 1.0:
+            x = x / total
+        single = x is live.x
+        info["primal_residual"] = (live.primal_residual if single
+                                   else problem.base.primal_residual(x))
+        info["level_residuals"] = problem.residual_norms(x, [rows for _lv, rows in
+                                                             self._level_rows])
+        info["note"] = "; ".join(notes)
+        self.problem = problem
+        return x, info
+
+    def _result_from(self, x: np.ndarray, info: dict[str, Any]) -> ControllerResult:
+        result = super()._result_from(x, info)
+        if result.ok and info.get("note"):
+            result.message = str(info["note"])
+        return result
+
+    # ================================================================== blending
+    def _start_blend(self, duration: float, profile: str) -> None:
+        """Freeze the current configuration; the solution blends from it to the live one."""
+        old = [(cfg if cfg is not None else self._snapshot(), w)
+               for cfg, w in self._components()]
+        if len(old) > _MAX_COMPONENTS - 1:  # keep the heaviest ones
+            old.sort(key=lambda item: -item[1])
+            old = old[: _MAX_COMPONENTS - 1]
+        total = sum(w for _cfg, w in old)
+        self._blend_old = [(cfg, w / total) for cfg, w in old]
+        self._blend_lambda = 0.0
+
+        def apply(value: float) -> None:
+            self._blend_lambda = value
+
+        def done() -> None:
+            self._blend_old = []
+            self._blend_lambda = 1.0
+
+        self.transitions.start(("blend",), Ramp(0.0, 1.0, duration, apply, profile=profile,
+                                                on_done=done))
+
+    @property
+    def blending(self) -> bool:
+        """Whether the solution is being blended from an earlier priority configuration."""
+        return bool(self._blend_old)
+
+    # ================================================================== reports
+    @property
+    def levels(self) -> dict[str, int]:
+        """Every task's level, by name."""
+        return {name: task.level for name, task in self._tasks.items()}
+
+
+class HocraController(CascadeController):
+    """Hierarchical controller: strict levels (0 highest), weighted within a level.
+
+    Example::
+
+        ctrl = HocraController(model)
+        ctrl.add_task(PlanarContact("l_sole", "l_sole", corners))   # level 0
+        ctrl.add_task(CoMTask("com", kp=50, level=0))
+        ctrl.add_task(PositionTask("r_hand", "r_hand", kp=100, level=1))
+        ctrl.add_task(FullPostureTask("posture", kp=10, level=2))
+        model.update(q, v)
+        result = ctrl.compute()   # result.level_residuals, result.timings["level1"]
+    """
+
+    def _new_strategy(self, **options: Any) -> PrioritizationStrategy:
+        return HierarchicalStrategy(self.solver_name, **options)
+
+    def _priority_order(self, cost_tasks: list[Task]) -> list[Task]:
+        return sorted(cost_tasks, key=lambda t: t.level)  # stable: insertion order within
+
+    def _snapshot(self) -> Hashable:
+        return tuple(sorted((name, t.level) for name, t in self._tasks.items()))
+
+    def _stage_timing_key(self, label: str) -> str:
+        return label
+
+    def _solve_config(
+        self, slot: int, problem: PrioritizedProblem, config: Hashable | None
+    ) -> PrioritizedSolution:
+        if config is None:
+            levels = self._level_rows
+        else:
+            frozen = dict(config)  # type: ignore[arg-type]
+            of = {t.name: frozen.get(t.name, t.level) for t in self._terms}
+            levels = [
+                (lv, gather([self._term_rows[n] for n, lv_n in of.items() if lv_n == lv],
+                            self._n_rows))
+                for lv in sorted(set(of.values()))
+            ]
+        strategy = self._strategy_for_slot(slot)
+        return strategy.solve(problem, [rows for _lv, rows in levels],
+                              labels=[f"level{lv}" for lv, _rows in levels])
+
+    def set_level(self, name: str, level: int, duration: float = 0.0, *,
+                  profile: str = "linear") -> None:
+        """Move a task to ``level``, at once or blended over ``duration`` seconds.
+
+        With a duration the controller solves both the hierarchy as it was and the new one
+        every cycle and returns ``(1 - s) x_old + s x_new``, ``s`` ramping from 0 to 1: both
+        solutions satisfy every hard constraint (the constraints are convex), and the torque
+        moves continuously from one to the other.
+        """
+        task = self.get_task(name)
+        level = Task._check_level(level)
+        duration = _duration(duration)
+        if level == task.level:
+            return
+        if duration > 0.0 and task.active:
+            self._start_blend(duration, profile)
+        task.level = level

@@ -1,0 +1,28 @@
+"""Prioritization strategies: how a set of weighted task rows becomes one solution.
+
+* :class:`WeightedStrategy`: all rows in one cost, soft priorities by weights (WOCRA).
+* :class:`HierarchicalStrategy`: strict levels, a cascade with nullspace elimination (HOCRA).
+* :class:`GeneralizedHierarchicalStrategy`: priority coefficients in [0, 1] between tasks
+  (generalized hierarchical control), with the two others as its exact limits.
+
+They work on a :class:`PrioritizedProblem` (a base :class:`~ocra_optim.QPProblem` with the
+regularisation and the hard constraints, plus the task rows over the same ``x``), know
+nothing of robots, and return a :class:`PrioritizedSolution` with per-stage reports.
+"""
+
+from .base import PrioritizationStrategy
+from .generalized import GeneralizedHierarchicalStrategy
+from .hierarchical import HierarchicalStrategy
+from .problem import PrioritizedProblem, PrioritizedSolution, Rows, StageReport
+from .weighted import WeightedStrategy
+
+__all__ = [
+    "GeneralizedHierarchicalStrategy",
+    "HierarchicalStrategy",
+    "PrioritizationStrategy",
+    "PrioritizedProblem",
+    "PrioritizedSolution",
+    "Rows",
+    "StageReport",
+    "WeightedStrategy",
+]

@@ -1,0 +1,135 @@
+"""The common base of the strategies: options, the stage engine, the result bookkeeping."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from ocra_utils import InvalidValueError
+
+from ..solution import SolveStatus
+from ._engine import Inequalities, StageEngine, Subspace
+from .problem import PrioritizedProblem, PrioritizedSolution, Rows, StageReport
+
+__all__ = ["PrioritizationStrategy"]
+
+
+def _positive(value: float, name: str) -> float:
+    val = float(value)
+    if not (val > 0.0 and val < float("inf")):
+        raise InvalidValueError(f"{name}: expected a finite number > 0, got {value!r}")
+    return val
+
+
+class PrioritizationStrategy:
+    """Options shared by every strategy.
+
+    Args:
+        solver: QP backend for the stages whose unconstrained minimiser is infeasible (a
+            name for :func:`~ocra_optim.get_solver`).
+        solver_options: options for that backend.
+        rank_tol: relative rank tolerance of the hard equalities and of the rows a stage
+            holds (a direction whose pivot is below ``rank_tol`` times the largest row norm
+            counts as free).
+        feas_tol: inequality violation accepted from an unconstrained stage minimiser.
+        fast_path: try each stage's unconstrained minimiser before calling the backend.
+        working_set: give the backend only the inequality rows that matter (those the
+            unconstrained minimiser violates and those active at the stage's previous
+            solution), checking the others at its solution (exact; see
+            :meth:`~ocra_optim.prioritization._engine.StageEngine.solve`).
+    """
+
+    def __init__(
+        self,
+        solver: str = "quadprog",
+        *,
+        solver_options: Mapping[str, Any] | None = None,
+        rank_tol: float = 1e-9,
+        feas_tol: float = 1e-9,
+        fast_path: bool = True,
+        working_set: bool = True,
+    ) -> None:
+        self.rank_tol = _positive(rank_tol, "rank_tol")
+        self.feas_tol = _positive(feas_tol, "feas_tol")
+        self.engine = StageEngine(
+            solver, solver_options, feas_tol=self.feas_tol, fast_path=fast_path,
+            working_set=working_set,
+        )
+
+    @property
+    def fast_path(self) -> bool:
+        """Whether stages try their unconstrained minimiser first."""
+        return self.engine.fast_path
+
+    @fast_path.setter
+    def fast_path(self, value: bool) -> None:
+        self.engine.fast_path = bool(value)
+
+    @property
+    def working_set(self) -> bool:
+        """Whether the backend sees only the rows that matter."""
+        return self.engine.working_set
+
+    @working_set.setter
+    def working_set(self, value: bool) -> None:
+        self.engine.working_set = bool(value)
+
+    def reset(self) -> None:
+        """Drop the backends' warm starts and working sets."""
+        self.engine.reset()
+
+    # ------------------------------------------------------------------ helpers
+    def _start(
+        self, problem: PrioritizedProblem
+    ) -> tuple[Subspace, Inequalities] | PrioritizedSolution:
+        started = self.engine.start(problem.base, self.rank_tol)
+        if isinstance(started, str):
+            return self._failure(problem, SolveStatus.INFEASIBLE, started, [], 0.0)
+        return started
+
+    @staticmethod
+    def _failure(
+        problem: PrioritizedProblem, status: SolveStatus, message: str,
+        stages: list[StageReport], started: float,
+    ) -> PrioritizedSolution:
+        return PrioritizedSolution(
+            x=np.full(problem.n, np.nan), status=status, message=message, stages=stages,
+            iterations=sum(s.iterations for s in stages),
+            seconds=time.perf_counter() - started if started else 0.0,
+        )
+
+    @staticmethod
+    def _finish(
+        problem: PrioritizedProblem, x: np.ndarray, stages: list[StageReport],
+        groups: Sequence[Rows], started: float, note: str = "",
+    ) -> PrioritizedSolution:
+        return PrioritizedSolution(
+            x=x,
+            status=SolveStatus.SOLVED,
+            message=note,
+            stages=stages,
+            residuals=problem.residual_norms(x, groups),
+            iterations=sum(s.iterations for s in stages),
+            primal_residual=problem.base.primal_residual(x),
+            degraded=bool(note),
+            seconds=time.perf_counter() - started,
+        )
+
+
+def gather(rows: Sequence[Rows], m: int) -> Rows:
+    """One row selection for the union of ``rows`` (a slice when they are contiguous)."""
+    if not rows:
+        return slice(0, 0)
+    if all(isinstance(sel, slice) and sel.step in (None, 1) for sel in rows):
+        spans = [sel.indices(m)[:2] for sel in rows]  # type: ignore[union-attr]
+        if all(spans[i][1] == spans[i + 1][0] for i in range(len(spans) - 1)):
+            return slice(spans[0][0], spans[-1][1])
+    parts = [np.arange(m)[sel] if isinstance(sel, slice) else np.asarray(sel, dtype=int)
+             for sel in rows]
+    idx = np.concatenate(parts)
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
+    return idx

@@ -1,0 +1,95 @@
+"""Strict prioritization (HOCRA's): a cascade of levels, each kept optimal by the ones below.
+
+Levels ``k = 0, 1, ...`` (0 highest), each a weighted least-squares cost
+``f_k(x) = 0.5 || A_k x - r_k ||^2_{W_k}``. Level ``k`` solves
+
+.. math::
+
+    x_k^* = \\arg\\min_x \\; f_k(x) + \\tfrac12 x^T H x + g^T x
+    \\quad \\text{s.t.} \\quad \\text{hard constraints}, \\quad
+    A_j x = A_j x_j^* \\;\\; (j < k)
+
+**Why fix the task values** ``A_j x`` **and not a residual bound.** A level's cost depends on
+``x`` only through ``t = W^{1/2} A_j x``, and is strictly convex in ``t``. Over the
+(convex) feasible set, the optimal ``t`` is therefore unique, even when the level cannot be
+met exactly (conflicting or rank-deficient rows, active inequalities): the set of ``x``
+that are optimal for level ``j`` is exactly ``{feasible x : A_j x = A_j x_j^*}``. Holding
+the task values keeps every higher level's residual *vector*, hence its residual norm,
+unchanged, with or without active inequalities. (Holding ``A^T W (A x - r) = 0``
+instead, the stationarity of an unconstrained level, would be wrong once an inequality is
+active.) The regularisation ``0.5 x^T H x + g^T x`` is in every level; it decides between
+the ``x`` a level leaves free and makes every stage strictly convex, and a lower level may
+change those choices (forces, torques...) but never the task values above it.
+
+**Nullspace elimination.** The held rows are equalities; the cascade never passes them to
+the backend. The hard equalities give ``x = x0 + Z_0 y`` (pivoted QR, orthonormal
+``Z_0``); after level ``k`` the rows ``A_k Z_k`` of positive weight are factored (pivoted
+QR) and ``Z_{k+1} = Z_k N_k``, ``N_k`` an orthonormal basis of their kernel, through
+``x_k^*``. Directions whose pivot is below ``rank_tol`` times the largest row norm stay
+free (rank deficiency). Each later level is a smaller problem in ``y``, and a level that has
+no freedom left is not solved at all. Every stage tries its unconstrained minimiser first
+and calls the QP backend only when an inequality is violated (see :mod:`._engine`).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from ._engine import reduced_cost
+from .base import PrioritizationStrategy
+from .problem import PrioritizedProblem, PrioritizedSolution, Rows, StageReport
+
+__all__ = ["HierarchicalStrategy"]
+
+
+class HierarchicalStrategy(PrioritizationStrategy):
+    """The strict cascade of the module documentation."""
+
+    def solve(
+        self, problem: PrioritizedProblem, levels: Sequence[Rows],
+        labels: Sequence[str] | None = None,
+    ) -> PrioritizedSolution:
+        """Solve the cascade of ``levels`` (row selections, highest priority first).
+
+        ``labels`` name the levels in the stage reports (default ``"level k"``). The
+        solution's ``residuals`` are the levels' weighted residual norms at ``x``.
+        """
+        started = time.perf_counter()
+        begun = self._start(problem)
+        if isinstance(begun, PrioritizedSolution):
+            return begun
+        sub, ineq = begun
+        levels = list(levels) if len(levels) else [slice(0, 0)]
+        names = list(labels) if labels is not None else [f"level {k}" for k in range(len(levels))]
+        stages: list[StageReport] = []
+        x: np.ndarray | None = None
+        note = ""
+        last = len(levels) - 1
+        for k, rows in enumerate(levels):
+            t = time.perf_counter()
+            A, r, w = problem.A[rows], problem.r[rows], problem.w[rows]
+            H_y, g_y, M = reduced_cost(problem.base, sub, A, r, w)
+            xk, report = self.engine.solve(k, names[k], sub, H_y, g_y, ineq,
+                                            relax=x is not None)
+            if xk is None:
+                report.seconds = time.perf_counter() - t
+                stages.append(report)
+                if x is None:
+                    return self._failure(problem, report.status, report.message, stages, started)
+                note = (f"{names[k]} failed ({report.message}); the solution of the levels "
+                        "above it is used")
+                break
+            x = xk
+            if k < last:
+                keep = w > 0
+                if keep.all():
+                    sub, _rank = sub.restricted(A, x, self.rank_tol, BZ=M)
+                else:
+                    sub, _rank = sub.restricted(A[keep], x, self.rank_tol, BZ=M[keep])
+            report.seconds = time.perf_counter() - t
+            stages.append(report)
+        assert x is not None
+        return self._finish(problem, x, stages, levels, started, note)
