@@ -1,22 +1,27 @@
-"""Per-cycle cost of the iCub standing controller, per solver and formulation.
+"""Per-cycle cost of the iCub standing controller, per controller, solver and formulation.
 
-The problem (the same for every configuration): iCub ``iCubGazeboV2_5`` on two feet (planar
-contacts, 4 corner points each, mu 0.3), a CoM task tracking a +-3 cm lateral sinusoid at
-0.5 Hz, a full posture task, a torso (chest) orientation task, both hands' position tasks,
-torque limits and joint position/velocity limits on. Each configuration runs ``--cycles``
-cycles at dt = 1 ms, integrating the QP's own accelerations, and reports per phase the median
-and the 95th percentile in microseconds:
+The problem (the same for every configuration, built by
+:func:`ocra_icub.demo.build_standing_controller`): iCub ``iCubGazeboV2_5`` on two feet
+(planar contacts, 4 corner points each, mu 0.3), a CoM task tracking a +-3 cm lateral
+sinusoid at 0.5 Hz, a full posture task, a torso (chest) orientation task, both hands'
+position tasks, torque limits and joint position/velocity limits on. For the hierarchical
+controllers the levels are: contacts and CoM 0, torso and hands 1, posture 2 (the hybrid
+controller uses the binary coefficients these levels give). Each configuration runs
+``--cycles`` cycles at dt = 1 ms, integrating the QP's own accelerations, and reports per
+phase the median and the 95th percentile in microseconds:
 
 * ``model``: ``RobotModel.update`` (one Pinocchio pass),
 * ``tasks``: task and contact updates,
 * ``assembly``: QP assembly,
 * ``solve``: the solver adapter call,
-* ``cycle``: model + everything ``compute()`` does (what a 1 kHz loop must fit in).
+* ``cycle``: model + everything ``compute()`` does (what a 1 kHz loop must fit in),
+* ``level0``, ``level1``... (hierarchical controllers): each level's reduction and solve.
 
 The baseline of the ratio column is the first configuration of the same run (the machines
 are shared and noisy: compare side by side). ``--json`` prints one JSON object instead.
 
-    python bench/cycle.py                       # all installed solvers, both formulations
+    python bench/cycle.py                       # WOCRA, all installed solvers, both formulations
+    python bench/cycle.py --controllers wocra hocra hybrid --solvers daqp
     python bench/cycle.py --solvers daqp --formulations reduced --cycles 5000
     python bench/cycle.py --json
 """
@@ -32,42 +37,27 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from ocra_control import (
-    CoMTask,
-    FullPostureTask,
-    OrientationTask,
-    PlanarContact,
-    PositionTask,
-    WocraController,
-)
+from ocra_control import HocraController, HybridController, WocraController
 from ocra_icub import load_model
+from ocra_icub.demo import build_standing_controller
 from ocra_optim import available_solvers
 
 PHASES = ("model", "tasks", "assembly", "solve", "cycle")
+CONTROLLERS = {"wocra": WocraController, "hocra": HocraController, "hybrid": HybridController}
 
 
-def build(model, solver: str, formulation: str) -> WocraController:
-    """The iCub standing controller of the module docstring."""
-    ctrl = WocraController(model, solver=solver, formulation=formulation)
-    for sole in model.sole_frames:
-        ctrl.add_task(PlanarContact(sole, sole, model.sole_corners[sole], mu=0.3))
-    ctrl.add_task(CoMTask("com", kp=400.0, weight=100.0))
-    ctrl.add_task(FullPostureTask("posture", kp=10.0, weight=0.01))
-    ctrl.add_task(OrientationTask("torso", "chest", kp=20.0, weight=1.0))
-    ctrl.add_task(PositionTask("r_hand", "r_hand", kp=100.0, weight=100.0))
-    ctrl.add_task(PositionTask("l_hand", "l_hand", kp=100.0, weight=100.0))
-    return ctrl
-
-
-def run(solver: str, formulation: str, cycles: int, dt: float = 1e-3) -> dict[str, object]:
+def run(controller: str, solver: str, formulation: str, cycles: int,
+        dt: float = 1e-3) -> dict[str, object]:
     """Run one configuration; return per-phase samples [s] and a tracking check."""
     model = load_model()
     q, v = model.home.copy(), np.zeros(model.nv)
     model.update(q, v)
-    ctrl = build(model, solver, formulation)
+    ctrl = build_standing_controller(model, CONTROLLERS[controller], solver=solver,
+                                     formulation=formulation, dt=dt)
     com = ctrl.get_task("com")
     com0 = model.com.copy()
     samples = {p: np.zeros(cycles) for p in PHASES}
+    levels: dict[str, np.ndarray] = {}
     w = 2 * math.pi * 0.5
     fallbacks = 0
     err2 = 0.0
@@ -81,12 +71,15 @@ def run(solver: str, formulation: str, cycles: int, dt: float = 1e-3) -> dict[st
         result = ctrl.compute()
         samples["cycle"][k] = time.perf_counter() - t0
         for phase in ("model", "tasks", "assembly", "solve"):
-            samples[phase][k] = result.timings[phase]
+            samples[phase][k] = result.timings.get(phase, 0.0)
+        for key, value in result.timings.items():
+            if key.startswith("level"):
+                levels.setdefault(key, np.zeros(cycles))[k] = value
         fallbacks += not result.ok
         err2 += float(np.sum((model.com - com.desired_position) ** 2))
         v = v + result.dv * dt
         q = pin.integrate(model.model, q, v * dt)
-    return {"samples": samples, "fallbacks": fallbacks,
+    return {"samples": {**samples, **dict(sorted(levels.items()))}, "fallbacks": fallbacks,
             "com_rms_mm": 1e3 * math.sqrt(err2 / cycles)}
 
 
@@ -100,6 +93,8 @@ def summarize(samples: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--controllers", nargs="*", default=["wocra"],
+                        choices=sorted(CONTROLLERS))
     parser.add_argument("--solvers", nargs="*", default=None,
                         help="solver names (default: quadprog, proxsuite, daqp if installed)")
     parser.add_argument("--formulations", nargs="*", default=["reduced", "full"])
@@ -109,26 +104,30 @@ def main(argv: list[str] | None = None) -> int:
     installed = available_solvers()
     solvers = args.solvers or [s for s in ("daqp", "proxsuite", "quadprog") if s in installed]
     results = {}
-    for solver in solvers:
-        for formulation in args.formulations:
-            out = run(solver, formulation, args.cycles)
-            results[f"{solver}/{formulation}"] = {
-                **summarize(out["samples"]),
-                "fallbacks": out["fallbacks"],
-                "com_rms_mm": out["com_rms_mm"],
-            }
+    for controller in args.controllers:
+        for solver in solvers:
+            for formulation in args.formulations:
+                out = run(controller, solver, formulation, args.cycles)
+                results[f"{controller}/{solver}/{formulation}"] = {
+                    **summarize(out["samples"]),
+                    "fallbacks": out["fallbacks"],
+                    "com_rms_mm": out["com_rms_mm"],
+                }
     if args.json:
         json.dump({"cycles": args.cycles, "configurations": results}, sys.stdout, indent=1)
         print()
         return 0
     base = next(iter(results.values()))["cycle"]["median_us"]
-    head = f"{'configuration':<22}" + "".join(f"{p + ' med/p95':>18}" for p in PHASES)
+    head = f"{'configuration':<28}" + "".join(f"{p + ' med/p95':>18}" for p in PHASES)
     print(f"iCub standing, {args.cycles} cycles, microseconds; ratio = cycle median / first row")
-    print(head + f"{'ratio':>8}{'CoM rms mm':>12}{'fallbacks':>10}")
+    print(head + f"{'ratio':>8}{'CoM rms mm':>12}{'fallbacks':>10}  levels med/p95")
     for name, r in results.items():
         cells = "".join(f"{r[p]['median_us']:>10.0f} /{r[p]['p95_us']:>6.0f}" for p in PHASES)
         ratio = r["cycle"]["median_us"] / base
-        print(f"{name:<22}{cells}{ratio:>8.2f}{r['com_rms_mm']:>12.2f}{r['fallbacks']:>10d}")
+        lv = "  ".join(f"{k[5:]}: {r[k]['median_us']:.0f}/{r[k]['p95_us']:.0f}"
+                       for k in r if k.startswith("level"))
+        print(f"{name:<28}{cells}{ratio:>8.2f}{r['com_rms_mm']:>12.2f}{r['fallbacks']:>10d}"
+              f"  {lv}")
     return 0
 
 
