@@ -80,7 +80,7 @@ class QPProblem:
 
     def objective(self, x: np.ndarray) -> float:
         """The cost ``0.5 x^T H x + g^T x`` (NaN if the data hold NaN)."""
-        return float(0.5 * (x @ (self.H @ x)) + self.g @ x)
+        return 0.5 * float(x.dot(self.H.dot(x))) + float(self.g.dot(x))
 
     def primal_residual(self, x: np.ndarray) -> float:
         """Largest violation of any equality, inequality or bound at ``x`` (0 if feasible).
@@ -88,23 +88,38 @@ class QPProblem:
         NaN when the data or ``x`` hold NaN: a NaN row that a backend silently skipped shows
         up here instead of passing as satisfied.
         """
-        parts = []
-        if self.n_eq:
-            r = self.A @ x
-            r -= self.b
-            parts.append(np.abs(r, out=r).max())
-        if self.n_in:
-            cx = self.C @ x
-            parts.append((self.l - cx).max())
-            parts.append((cx - self.u).max())
-        if self.lb is not None:
-            parts.append((self.lb - x).max())
-        if self.ub is not None:
-            parts.append((x - self.ub).max())
-        worst = 0.0
-        for value in parts:
-            if value != value:  # NaN
-                return float("nan")
-            if value > worst:
-                worst = float(value)
+        worst = self.residual_without_inequalities(x)
+        if self.C.shape[0] and worst == worst:
+            cx = self.C.dot(x)
+            worst = _worse(worst, _amax(self.l - cx))
+            worst = _worse(worst, _amax(cx - self.u))
         return worst
+
+    def residual_without_inequalities(self, x: np.ndarray) -> float:
+        """:meth:`primal_residual` over the equalities and the bounds only (not ``C``).
+
+        For callers that evaluate ``C x`` themselves (see
+        :class:`~ocra_optim.solvers.WorkingSetSolver`).
+        """
+        worst = 0.0
+        if self.A.shape[0]:
+            r = self.A.dot(x)
+            r -= self.b
+            worst = _worse(worst, _amax(np.abs(r, out=r)))
+        if self.lb is not None:
+            worst = _worse(worst, _amax(self.lb - x))
+        if self.ub is not None:
+            worst = _worse(worst, _amax(x - self.ub))
+        return worst
+
+
+def _amax(a: np.ndarray) -> float:
+    """``a.max()`` as a float, NaN if ``a`` holds one (argmax is much cheaper than max)."""
+    return a.item(a.argmax())
+
+
+def _worse(worst: float, value: float) -> float:
+    """The larger of a running maximum and a new value; NaN sticks."""
+    if value != value or worst != worst:
+        return float("nan")
+    return value if value > worst else worst

@@ -30,7 +30,9 @@ all backends, so that every adapter behaves the same way to its callers:
   backends :attr:`SolveStatus.INFEASIBLE`, which they may claim wrongly from a far-away warm
   start), it retries once from scratch in the same call (``retry_cold=True``);
 * it fills :attr:`QPSolution.primal_residual` (``problem.primal_residual(x)``) and
-  :attr:`QPSolution.objective` for a successful solve.
+  :attr:`QPSolution.objective` for a successful solve (``problem.objective(x)``, or the
+  backend's own optimal cost when it reports that of the problem it solved: DAQP). A
+  non-finite objective fails the solve: it catches a non-finite ``x``, ``H`` or ``g``.
 
 ``H`` must be symmetric (backends read one triangle or the whole matrix; they do not
 symmetrise it for you). Read-only and Fortran-ordered arrays are accepted.
@@ -239,32 +241,30 @@ class QPSolver(abc.ABC):
                 status, message = found
                 return self._failure(n, status, f"{self.name}: {message}", -1, 0.0)
         elapsed = 0.0
+        solved = SolveStatus.SOLVED
         for attempt in range(2):
             warm = self._is_warm(problem)
             outcome, spent = self._attempt(problem)
             elapsed += spent
             x, status, iterations, message = outcome
-            if status is SolveStatus.SOLVED and (
-                x is None or x.shape != (n,) or not np.isfinite(x).all()
-            ):
-                status = SolveStatus.FAILED
-                message = f"{self.name}: the backend reported success but returned a non-finite x"
-            if status is SolveStatus.SOLVED:
-                assert x is not None
-                residual = problem.primal_residual(x) if self.compute_residual else 0.0
-                objective = problem.objective(x)
-                if math.isfinite(objective) and not math.isnan(residual):
-                    return QPSolution(
-                        x=x,
-                        status=status,
-                        iterations=iterations,
-                        primal_residual=residual,
-                        solve_time=elapsed,
-                        objective=objective,
-                    )
-                status = SolveStatus.FAILED
-                message = (f"{self.name}: non-finite objective or residual at the solution "
-                           "(non-finite problem data?)")
+            if status is solved:
+                if x is None or x.shape != (n,):
+                    status = SolveStatus.FAILED
+                    message = f"{self.name}: the backend returned no x of size {n}"
+                else:
+                    # NaN or inf in x, H or g make the objective non-finite: one check for all
+                    objective = self._objective(problem, x)
+                    if math.isfinite(objective):
+                        residual = problem.primal_residual(x) if self.compute_residual else 0.0
+                        if residual == residual:
+                            return QPSolution(x, status, iterations, residual, elapsed, objective)
+                    status = SolveStatus.FAILED
+                    if not np.isfinite(x).all():
+                        message = (f"{self.name}: the backend reported success but returned a "
+                                   "non-finite x")
+                    else:
+                        message = (f"{self.name}: non-finite objective or residual at the "
+                                   "solution (non-finite problem data?)")
             # Never warm-start from a failed solve (and the workspace may be unusable).
             self._drop_warm_start()
             if not (attempt == 0 and warm and self.retry_cold
@@ -300,6 +300,11 @@ class QPSolver(abc.ABC):
     def _is_warm(self, problem: QPProblem) -> bool:
         """Whether the next solve of ``problem`` would start from the previous solution."""
         return False
+
+    def _objective(self, problem: QPProblem, x: np.ndarray) -> float:
+        """The objective at the backend's solution ``x`` (NaN when ``x``, ``H`` or ``g`` is
+        not finite). Adapters whose backend reports it may return that value instead."""
+        return problem.objective(x)
 
     def _drop_warm_start(self) -> None:
         """Called after every failed attempt; the default forgets everything (:meth:`reset`)."""
@@ -354,3 +359,18 @@ class QPSolver(abc.ABC):
 def same_data(buffer: np.ndarray | None, data: np.ndarray) -> bool:
     """Whether ``buffer`` holds exactly ``data`` (same shape, same values)."""
     return buffer is not None and buffer.shape == data.shape and bool((buffer == data).all())
+
+
+def changed(buffer: np.ndarray, data: np.ndarray) -> bool:
+    """``not same_data(buffer, data)``, with a fast path for the usual control-loop case.
+
+    A matrix rebuilt every cycle almost always differs in its first or last entry, which two
+    scalar reads tell without scanning the whole array.
+    """
+    if buffer.shape != data.shape:
+        return True
+    if not data.size:
+        return False
+    if buffer.item(0) != data.item(0) or buffer.item(-1) != data.item(-1):
+        return True
+    return bool(np.count_nonzero(buffer != data))

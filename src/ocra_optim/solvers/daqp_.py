@@ -23,6 +23,9 @@ DAQP's). ``eps_rel`` has no counterpart. Any key of ``daqp.Model().settings`` (`
 ``eps_prox``, ``time_limit``...) is a backend setting. With the default ``eps_prox < 0`` DAQP
 regularises a semidefinite ``H`` itself.
 
+The objective of a solution is DAQP's own optimal cost (the same as ``problem.objective(x)``
+to rounding, one product fewer).
+
 Statuses: exit flags 1 (optimal) and 2 (soft optimal) give :attr:`SolveStatus.SOLVED`;
 -1 (infeasible) :attr:`~SolveStatus.INFEASIBLE`; -4 (iteration limit) and -7 (time limit)
 :attr:`~SolveStatus.MAX_ITER`; -2 (cycling), -3 (unbounded), -5 (non-convex), -6
@@ -32,6 +35,7 @@ Statuses: exit flags 1 (optimal) and 2 (soft optimal) give :attr:`SolveStatus.SO
 
 from __future__ import annotations
 
+import math
 from typing import Any, ClassVar
 
 import daqp
@@ -39,7 +43,7 @@ import numpy as np
 
 from ..problem import QPProblem
 from ..solution import SolveStatus
-from .base import Outcome, QPSolver, same_data
+from .base import Outcome, QPSolver, changed
 
 __all__ = ["DaqpSolver"]
 
@@ -69,6 +73,38 @@ def _exit_status(flag: int) -> SolveStatus:
     return SolveStatus.FAILED
 
 
+_MAX_WORKSPACES = 8
+
+
+class _Workspace:
+    """One ``daqp.Model`` and the buffers it reads, for one set of dimensions."""
+
+    __slots__ = ("A", "A_eq", "A_in", "H", "bl", "bu", "f", "model", "nb", "sense",
+                 "setup_needed", "views")
+
+    def __init__(self, key: tuple[int, int, int, bool], settings: dict[str, Any]) -> None:
+        n, n_eq, n_in, bounded = key
+        nb = n if bounded else 0
+        m = nb + n_eq + n_in
+        self.H = np.zeros((n, n))
+        self.f = np.zeros(n)
+        self.A = np.zeros((n_eq + n_in, n))
+        self.bu = np.full(m, np.inf)
+        self.bl = np.full(m, -np.inf)
+        self.sense = np.zeros(m, dtype=np.int32)
+        self.sense[nb:nb + n_eq] = _EQUALITY
+        self.nb = nb
+        # views filled every solve: [A; C], and the bound blocks [box | b | C's sides]
+        self.A_eq, self.A_in = self.A[:n_eq], self.A[n_eq:]
+        e = nb + n_eq
+        self.views = (self.bu[:nb], self.bl[:nb], self.bu[nb:e], self.bl[nb:e],
+                      self.bu[e:], self.bl[e:])
+        self.model = daqp.Model()
+        if settings:
+            self.model.settings = settings
+        self.setup_needed = True
+
+
 class DaqpSolver(QPSolver):
     """DAQP behind the :class:`QPSolver` interface (see the module documentation)."""
 
@@ -83,85 +119,93 @@ class DaqpSolver(QPSolver):
             self._backend_settings["primal_tol"] = self.eps_abs
         if self.max_iter is not None:
             self._backend_settings["iter_limit"] = self.max_iter
-        self._model: Any = None
-        self._key: tuple[int, int, int, bool] | None = None
-        self._setup_needed = True
+        # one workspace per set of dimensions seen lately: a problem that comes back to
+        # earlier dimensions (a working subset of rows that grows and shrinks) is updated
+        # in its old workspace, warm, instead of being set up from scratch
+        self._spaces: dict[tuple[int, int, int, bool], _Workspace] = {}
+        self._ws: _Workspace | None = None
+        self._last_ws: _Workspace | None = None
         self._updates: dict[str, np.ndarray] = {}
+        self._fval = math.nan
 
     def reset(self) -> None:
-        self._model = None
-        self._key = None
+        self._spaces.clear()
+        self._ws = None
+        self._last_ws = None
 
     def _is_warm(self, problem: QPProblem) -> bool:
-        return self.warm_start and self._model is not None and self._key == self._key_of(problem)
+        ws = self._spaces.get(self._key_of(problem))
+        return self.warm_start and ws is not None and not ws.setup_needed
 
     @staticmethod
     def _key_of(p: QPProblem) -> tuple[int, int, int, bool]:
         return (p.n, p.n_eq, p.n_in, p.lb is not None or p.ub is not None)
 
-    def _allocate(self, key: tuple[int, int, int, bool]) -> None:
-        n, n_eq, n_in, bounded = key
-        nb = n if bounded else 0
-        m = nb + n_eq + n_in
-        self._H = np.zeros((n, n))
-        self._f = np.zeros(n)
-        self._A = np.zeros((n_eq + n_in, n))
-        self._bu = np.full(m, np.inf)
-        self._bl = np.full(m, -np.inf)
-        self._sense = np.zeros(m, dtype=np.int32)
-        self._sense[nb:nb + n_eq] = _EQUALITY
-        self._nb = nb
+    def _objective(self, problem: QPProblem, x: np.ndarray) -> float:
+        # DAQP's optimal cost is 0.5 x^T H x + g^T x of the problem it solved (to rounding);
+        # it is NaN when H or g hold NaN (its factorization and v = R^-T g propagate them).
+        if not math.isfinite(x.dot(x)):
+            return math.nan
+        return float(self._fval)
+
+    def _workspace(self, key: tuple[int, int, int, bool]) -> _Workspace:
+        ws = self._spaces.get(key)
+        if ws is None:
+            if len(self._spaces) >= _MAX_WORKSPACES:
+                del self._spaces[next(iter(self._spaces))]  # the oldest
+            ws = self._spaces[key] = _Workspace(key, self._backend_settings)
+        return ws
 
     def _prepare(self, problem: QPProblem) -> None:
         p = problem
-        key = self._key_of(p)
-        n_eq = p.n_eq
-        if key != self._key or self._model is None:
-            self._allocate(key)
-            self._model = daqp.Model()
-            if self._backend_settings:
-                self._model.settings = self._backend_settings
-            self._key = key
-            self._setup_needed = True
-        nb = self._nb
-        updates: dict[str, np.ndarray] = {}
-        if self._setup_needed or not same_data(self._H, p.H):
-            np.copyto(self._H, p.H)
-            updates["H"] = self._H
-        A_eq, A_in = self._A[:n_eq], self._A[n_eq:]
-        if self._setup_needed or not (same_data(A_eq, p.A) and same_data(A_in, p.C)):
-            np.copyto(A_eq, p.A)
-            np.copyto(A_in, p.C)
-            updates["A"] = self._A
-        np.copyto(self._f, p.g)
-        bu, bl = self._bu, self._bl
-        if nb:
+        n_eq, n_in = p.n_eq, p.n_in
+        ws = self._ws
+        key = (p.n, n_eq, n_in, p.lb is not None or p.ub is not None)
+        if ws is None or ws.H.shape[0] != key[0] or ws.A_eq.shape[0] != n_eq \
+                or ws.A_in.shape[0] != n_in or (ws.nb > 0) != key[3]:
+            ws = self._ws = self._workspace(key)
+        # a fresh or a revisited workspace gets every matrix (its data may be stale)
+        fresh = ws.setup_needed or ws is not self._last_ws
+        self._last_ws = ws
+        updates: dict[str, np.ndarray] = {"f": ws.f, "bupper": ws.bu, "blower": ws.bl}
+        if fresh or changed(ws.H, p.H):
+            ws.H[...] = p.H
+            updates["H"] = ws.H
+        A_eq, A_in = ws.A_eq, ws.A_in
+        if fresh or changed(A_eq, p.A) or changed(A_in, p.C):
+            A_eq[...] = p.A
+            A_in[...] = p.C
+            updates["A"] = ws.A
+        ws.f[...] = p.g
+        bu_box, bl_box, bu_eq, bl_eq, bu_in, bl_in = ws.views
+        if ws.nb:
             if p.ub is not None:
-                np.copyto(bu[:nb], p.ub)
+                bu_box[...] = p.ub
             else:
-                bu[:nb] = np.inf
+                bu_box.fill(np.inf)
             if p.lb is not None:
-                np.copyto(bl[:nb], p.lb)
+                bl_box[...] = p.lb
             else:
-                bl[:nb] = -np.inf
-        np.copyto(bu[nb:nb + n_eq], p.b)
-        np.copyto(bl[nb:nb + n_eq], p.b)
-        np.copyto(bu[nb + n_eq:], p.u)
-        np.copyto(bl[nb + n_eq:], p.l)
-        updates["f"] = self._f
-        updates["bupper"] = bu
-        updates["blower"] = bl
+                bl_box.fill(-np.inf)
+        if n_eq:
+            bu_eq[...] = p.b
+            bl_eq[...] = p.b
+        if n_in:
+            bu_in[...] = p.u
+            bl_in[...] = p.l
         if not self.warm_start:
-            updates["sense"] = self._sense  # DAQP copies it; ours stays all-inactive
+            updates["sense"] = ws.sense  # DAQP copies it; ours stays all-inactive
         self._updates = updates
 
     def _call(self) -> Any:
-        model = self._model
-        if self._setup_needed:
-            flag, _ = model.setup(self._H, self._f, self._A, self._bu, self._bl, self._sense)
+        ws = self._ws
+        assert ws is not None
+        model = ws.model
+        if ws.setup_needed:
+            flag, _ = model.setup(ws.H, ws.f, ws.A, ws.bu, ws.bl, ws.sense)
             if flag < 0:
                 return None, flag, "setup"
-            self._setup_needed = False
+            ws.setup_needed = False
         else:
             flag = model.update(**self._updates)
             if flag < 0:
@@ -173,7 +217,8 @@ class DaqpSolver(QPSolver):
         if result is None:
             name = _EXIT_NAMES.get(flag, "unknown")
             return None, _exit_status(flag), -1, f"daqp: {stage} failed, exit flag {flag} ({name})"
-        x, _fval, flag, info = result
+        x, fval, flag, info = result
+        self._fval = fval
         status = _exit_status(int(flag))
         iterations = int(info.get("iterations", -1))
         if status is SolveStatus.SOLVED:

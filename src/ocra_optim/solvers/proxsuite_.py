@@ -54,7 +54,7 @@ from proxsuite import proxqp
 
 from ..problem import QPProblem
 from ..solution import SolveStatus
-from .base import Outcome, QPSolver, same_data
+from .base import Outcome, QPSolver, changed
 
 __all__ = ["ProxsuiteSolver"]
 
@@ -138,16 +138,16 @@ class ProxsuiteSolver(QPSolver):
         fresh = self._init_needed
         args: dict[str, Any] = {"H": None, "g": p.g, "A": None, "b": None,
                                 "C": None, "l": None, "u": None}
-        if fresh or not same_data(self._H, p.H):
+        if fresh or changed(self._H, p.H):
             np.copyto(self._H, p.H)
             args["H"] = self._H
         if p.n_eq:
-            if fresh or not same_data(self._A, p.A):
+            if fresh or changed(self._A, p.A):
                 np.copyto(self._A, p.A)
                 args["A"] = self._A
             args["b"] = p.b
         if p.n_in:
-            if fresh or not same_data(self._C, p.C):
+            if fresh or changed(self._C, p.C):
                 np.copyto(self._C, p.C)
                 args["C"] = self._C
             args["l"] = p.l

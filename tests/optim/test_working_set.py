@@ -1,0 +1,131 @@
+"""The inequality-screening wrapper: exact answers, reused sub-problems, honest residuals."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ocra_optim import QPProblem, WorkingSetSolver, available_solvers, get_solver
+from ocra_optim.solvers.base import changed, same_data
+
+from .qp_cases import known_qp
+
+BACKENDS = [s for s in ("daqp", "quadprog", "proxsuite") if s in available_solvers()]
+TIGHT = {"proxsuite": {"eps_abs": 1e-12, "eps_rel": 0.0}}
+
+
+def _screened(name: str) -> WorkingSetSolver:
+    return WorkingSetSolver(get_solver(name, check_inputs=False, **TIGHT.get(name, {})))
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_screened_solutions_are_those_of_the_whole_problem(name: str) -> None:
+    ws = _screened(name)
+    for seed in range(4):
+        problem, x_star = known_qp(seed, n=30, n_eq=6, n_in=40, n_active_in=(3, 3))
+        sol = ws.solve(problem)
+        assert sol.ok, sol.message
+        np.testing.assert_allclose(sol.x, x_star, atol=1e-6)
+        assert sol.primal_residual == pytest.approx(problem.primal_residual(sol.x), abs=1e-12)
+        assert ws.rows_used <= problem.n_in
+
+
+def test_the_subset_settles_and_the_sub_problem_is_reused() -> None:
+    ws = _screened("daqp")
+    problem, x_star = known_qp(5, n=30, n_eq=6, n_in=40, n_active_in=(3, 3))
+    ws.solve(problem)
+    again = ws.solve(problem)  # same data: the rows of the last solution suffice
+    assert again.ok and ws.rounds == 1 and ws.rows_used == 6
+    np.testing.assert_allclose(again.x, x_star, atol=1e-8)
+    sub = ws._sub
+    assert ws.solve(problem).ok and ws._sub is sub  # same size, same arrays: same object
+
+
+def test_a_full_solve_seeds_the_next_subset() -> None:
+    """After the fallback to the whole problem, the next cycle starts from its active rows."""
+    ws = WorkingSetSolver(get_solver("daqp", check_inputs=False), max_rounds=1)
+    problem, _ = known_qp(6, n=30, n_eq=6, n_in=40, n_active_in=(4, 4))
+    ws.solve(problem)
+    assert ws.rounds == 2  # one round on an empty subset, then the whole problem
+    ws.solve(problem)
+    assert ws.rounds == 1
+
+
+def test_nan_rows_fail_even_when_screened_out() -> None:
+    problem, _ = known_qp(7, n=20, n_eq=4, n_in=16)
+    ws = _screened("daqp")
+    assert ws.solve(problem).ok
+    problem.C[3] = np.nan
+    sol = ws.solve(problem)
+    assert not sol.ok and np.isnan(sol.x).all()
+
+
+def test_no_inequalities_still_reports_the_residual() -> None:
+    problem, x_star = known_qp(8, n=10, n_eq=3, n_in=0, bounds="none")
+    sol = _screened("quadprog").solve(problem)
+    assert sol.ok
+    assert sol.primal_residual == pytest.approx(problem.primal_residual(sol.x), abs=1e-12)
+    np.testing.assert_allclose(sol.x, x_star, atol=1e-8)
+
+
+def test_residual_parts_add_up() -> None:
+    problem, x_star = known_qp(9)
+    x = x_star + 0.1
+    whole = problem.primal_residual(x)
+    cx = problem.C @ x
+    c_part = max(0.0, float(np.max(problem.l - cx)), float(np.max(cx - problem.u)))
+    assert whole == pytest.approx(max(problem.residual_without_inequalities(x), c_part))
+    x[0] = np.nan
+    assert np.isnan(problem.primal_residual(x))
+    assert np.isnan(problem.residual_without_inequalities(x))
+
+
+def test_daqp_objective_is_the_problem_objective() -> None:
+    problem, _ = known_qp(10)
+    sol = get_solver("daqp").solve(problem)
+    assert sol.objective == pytest.approx(problem.objective(sol.x), rel=1e-10, abs=1e-10)
+
+
+def test_changed_agrees_with_same_data() -> None:
+    rng = np.random.default_rng(0)
+    a = rng.standard_normal((5, 4))
+    for b in (a.copy(), a + 1.0, np.asfortranarray(a), a[:, :3].copy()):
+        assert changed(a, b) is not same_data(a, b)
+    b = a.copy()
+    b[2, 1] += 1e-12  # first and last entries equal: the full comparison decides
+    assert changed(a, b)
+    b[2, 1] = np.nan
+    assert changed(a, b)
+    empty = np.zeros((0, 3))
+    assert not changed(empty, empty.copy())
+
+
+def test_sub_problem_follows_new_source_arrays() -> None:
+    """A new problem object (other arrays) gets a new sub-problem, not stale views."""
+    ws = _screened("daqp")
+    p1, _ = known_qp(11, n=30, n_eq=6, n_in=40, n_active_in=(3, 3))
+    ws.solve(p1)
+    ws.solve(p1)
+    p2 = QPProblem(H=p1.H.copy(), g=p1.g + 0.0, A=p1.A.copy(), b=p1.b.copy(), C=p1.C.copy(),
+                   l=p1.l.copy(), u=p1.u.copy(), lb=p1.lb.copy(), ub=p1.ub.copy())
+    p2.g += 0.01
+    sol = ws.solve(p2)
+    ref = get_solver("daqp").solve(p2)
+    assert sol.ok and ws._sub is not None and ws._sub.H is p2.H
+    np.testing.assert_allclose(sol.x, ref.x, atol=1e-8)
+
+
+def test_daqp_keeps_a_workspace_per_dimensions() -> None:
+    """Coming back to earlier dimensions reuses that workspace: an update, not a new setup."""
+    solver = get_solver("daqp")
+    small, x_small = known_qp(12, n=15, n_eq=3, n_in=10)
+    large, x_large = known_qp(13, n=15, n_eq=3, n_in=14)
+    assert solver.solve(small).ok and solver.solve(large).ok
+    ws_small = solver._spaces[solver._key_of(small)]
+    assert solver._is_warm(small)
+    sol = solver.solve(small)
+    assert sol.ok and solver._ws is ws_small and not ws_small.setup_needed
+    np.testing.assert_allclose(sol.x, x_small, atol=1e-8)
+    np.testing.assert_allclose(solver.solve(large).x, x_large, atol=1e-8)
+    solver.reset()
+    assert not solver._spaces and not solver._is_warm(small)
