@@ -74,6 +74,9 @@ class BlockMap:
     columns: slice | None = None  # set when the block is the slice x[columns]
     T: np.ndarray | None = None  # (size, n) when mapped
     t: np.ndarray | None = None  # (size,) when mapped
+    #: optional ``[T | t]`` as one ``(size, n + 1)`` array (``T`` and ``t`` its views): terms
+    #: on the block then map ``T`` and ``t`` with one product instead of two
+    Tt: np.ndarray | None = None
 
     @property
     def is_slice(self) -> bool:
@@ -86,15 +89,52 @@ class BlockMap:
         return cls(size=columns.stop - columns.start, columns=columns)
 
     @classmethod
-    def mapped(cls, T: np.ndarray, t: np.ndarray) -> BlockMap:
-        """A block that is ``T x + t`` (arrays are referenced, not copied)."""
-        return cls(size=T.shape[0], T=T, t=t)
+    def mapped(cls, T: np.ndarray, t: np.ndarray, Tt: np.ndarray | None = None) -> BlockMap:
+        """A block that is ``T x + t`` (arrays are referenced, not copied).
+
+        ``Tt``, if given, is ``[T | t]`` with ``T`` and ``t`` its views.
+        """
+        _check_Tt(T, t, Tt)
+        return cls(size=T.shape[0], T=T, t=t, Tt=Tt)
 
     def value(self, x: np.ndarray) -> np.ndarray:
         """The block's value at ``x``."""
         if self.columns is not None:
             return x[self.columns]
-        return self.T @ x + self.t  # type: ignore[operator]
+        T = self.T
+        assert T is not None and self.t is not None
+        out = T.dot(x)
+        out += self.t
+        return out
+
+
+def _check_Tt(T: np.ndarray, t: np.ndarray, Tt: np.ndarray | None) -> None:
+    if Tt is not None and not (
+        Tt.shape == (T.shape[0], T.shape[1] + 1)
+        and np.shares_memory(Tt[:, :-1], T) and np.shares_memory(Tt[:, -1], t)
+    ):
+        raise ShapeError("BlockMap: Tt must be [T | t] with T and t its views")
+
+
+def _is_scalar(value: object) -> bool:
+    """``np.ndim(value) == 0``, without the cost of ``np.ndim`` for the common cases."""
+    if isinstance(value, np.ndarray):
+        return value.ndim == 0
+    if isinstance(value, (list, tuple)):
+        return np.ndim(value) == 0
+    return True
+
+
+def _shift(c: slice, indices: np.ndarray | slice | None, size: int) -> slice | np.ndarray:
+    """The columns of ``x`` that rows ``indices`` of the slice block ``x[c]`` are."""
+    if indices is None:
+        return c
+    if isinstance(indices, slice):
+        start, stop, step = indices.indices(size)
+        if step == 1:
+            return slice(c.start + start, c.start + stop)
+        return c.start + np.arange(start, stop, step)
+    return c.start + np.asarray(indices)
 
 
 class QPAssembler:
@@ -169,30 +209,53 @@ class QPAssembler:
             c = block.columns
             self.H[c, c] += H_B
             self.g[c] += g_B
+            return
+        T, t, Tt = block.T, block.t, block.Tt
+        if Tt is not None:
+            # [T^T H_B T; (H_B t + g_B)^T T] = [H_B T | H_B t + g_B]^T T: two products, and a
+            # result whose rows (not columns) are the Hessian and the gradient terms
+            HT = H_B.dot(Tt)
+            HT[:, -1] += g_B
+            Q = HT.T.dot(T)
+            self.H += Q[:-1]
+            self.g += Q[-1]
         else:
-            T, t = block.T, block.t
-            HT = H_B @ T
-            self.H += T.T @ HT
-            self.g += T.T @ (H_B @ t + g_B)
+            HT = H_B.dot(T)
+            self.H += T.T.dot(HT)
+            Ht = H_B.dot(t)
+            Ht += g_B
+            self.g += T.T.dot(Ht)
 
     def add_least_squares(
         self, block: BlockMap, A: np.ndarray, r: np.ndarray, w: np.ndarray | float
     ) -> None:
         """Add ``0.5 || A x_B - r ||^2_W`` with ``W = diag(w)`` (``w`` scalar or per row)."""
-        WA = A * w if np.ndim(w) == 0 else A * w[:, None]
-        self.add_cost(block, A.T @ WA, -(WA.T @ r))
+        WAt = A.T * w  # (A^T W), one product for H and g
+        g = WAt.dot(r)
+        np.negative(g, out=g)
+        self.add_cost(block, WAt.dot(A), g)
 
     def add_diagonal_cost(self, block: BlockMap, weight: np.ndarray | float) -> None:
         """Add the regularisation ``0.5 x_B^T diag(weight) x_B``."""
         if block.columns is not None:
-            c = block.columns
-            diag = self.H.reshape(-1)[c.start * (self.n + 1) : c.stop * (self.n + 1) : self.n + 1]
-            diag += weight
+            self._add_to_diagonal(block.columns, weight)
+            return
+        T, t, Tt = block.T, block.t, block.Tt
+        assert T is not None and t is not None
+        WT = T * weight if _is_scalar(weight) else T * np.asarray(weight)[:, None]
+        if Tt is not None:
+            # [T | t]^T W T = [T^T W T; t^T W T]: the Hessian term and the gradient term
+            Q = Tt.T.dot(WT)
+            self.H += Q[:-1]
+            self.g += Q[-1]
         else:
-            T, t = block.T, block.t
-            WT = T * weight if np.ndim(weight) == 0 else T * np.asarray(weight)[:, None]
-            self.H += T.T @ WT
-            self.g += WT.T @ t
+            self.H += T.T.dot(WT)
+            self.g += WT.T.dot(t)
+
+    def _add_to_diagonal(self, c: slice, weight: np.ndarray | float) -> None:
+        n1 = self.n + 1
+        diag = self.H.reshape(-1)[c.start * n1 : c.stop * n1 : n1]
+        diag += weight
 
     def add_equality(self, block: BlockMap | None, A: np.ndarray, b: np.ndarray) -> slice:
         """Add rows ``A x_B = b`` (``block=None``: ``A`` is over ``x``); returns their rows."""
@@ -206,10 +269,20 @@ class QPAssembler:
             self._write_on_slice(self._A, self._eq_writes, self._eq_prev, rows, block.columns, A)
             self._b[rows] = b
         else:
-            self._A[rows] = A @ block.T
-            self._b[rows] = b - A @ block.t
+            shift = self._mapped_rows(block, A, self._A[rows])
+            np.subtract(b, shift, out=self._b[rows])
         self.n_eq += k
         return rows
+
+    @staticmethod
+    def _mapped_rows(block: BlockMap, A: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """``out = A T_B`` over ``x`` for a mapped block; returns ``A t_B``."""
+        T, t = block.T, block.t
+        assert T is not None and t is not None
+        if type(A) is not np.ndarray:
+            A = np.asarray(A, dtype=float)
+        A.dot(T, out=out)
+        return A.dot(t)
 
     @staticmethod
     def _write_on_slice(
@@ -246,10 +319,9 @@ class QPAssembler:
             self._l[rows] = lower
             self._u[rows] = upper
         else:
-            self._C[rows] = C @ block.T
-            shift = C @ block.t
-            self._l[rows] = lower - shift
-            self._u[rows] = upper - shift
+            shift = self._mapped_rows(block, C, self._C[rows])
+            np.subtract(lower, shift, out=self._l[rows])
+            np.subtract(upper, shift, out=self._u[rows])
         self.n_in += k
         return rows
 
@@ -259,31 +331,33 @@ class QPAssembler:
     ) -> None:
         """Bound ``lower <= x_B[indices] <= upper``; on a mapped block this adds rows instead."""
         if block.columns is not None:
-            c = block.columns
-            if indices is None:
-                sel: slice | np.ndarray = c
-            elif isinstance(indices, slice):
-                sel = slice(c.start + (indices.start or 0), c.start + (indices.stop or block.size))
-            else:
-                sel = c.start + indices
-            if isinstance(sel, slice):  # views: tighten in place
-                np.maximum(self.lb[sel], lower, out=self.lb[sel])
-                np.minimum(self.ub[sel], upper, out=self.ub[sel])
-            else:
-                self.lb[sel] = np.maximum(self.lb[sel], lower)
-                self.ub[sel] = np.minimum(self.ub[sel], upper)
-            self._has_bounds = True
+            self._bound_x(_shift(block.columns, indices, block.size), lower, upper)
+            return
+        T, t = block.T, block.t
+        assert T is not None and t is not None
+        if indices is not None:
+            T, t = T[indices], t[indices]
+        self._bound_rows(T, t, lower, upper)
+
+    def _bound_x(self, sel: slice | np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+        if isinstance(sel, slice):  # views: tighten in place
+            np.maximum(self.lb[sel], lower, out=self.lb[sel])
+            np.minimum(self.ub[sel], upper, out=self.ub[sel])
         else:
-            T, t = block.T, block.t
-            if indices is not None:
-                T, t = T[indices], t[indices]
-            k = T.shape[0]
-            self._reserve_in(self.n_in + k)
-            rows = slice(self.n_in, self.n_in + k)
-            self._C[rows] = T
-            self._l[rows] = lower - t
-            self._u[rows] = upper - t
-            self.n_in += k
+            self.lb[sel] = np.maximum(self.lb[sel], lower)
+            self.ub[sel] = np.minimum(self.ub[sel], upper)
+        self._has_bounds = True
+
+    def _bound_rows(
+        self, T: np.ndarray, t: np.ndarray, lower: np.ndarray, upper: np.ndarray
+    ) -> None:
+        k = T.shape[0]
+        self._reserve_in(self.n_in + k)
+        rows = slice(self.n_in, self.n_in + k)
+        self._C[rows] = T
+        np.subtract(lower, t, out=self._l[rows])
+        np.subtract(upper, t, out=self._u[rows])
+        self.n_in += k
 
     # -------------------------------------------------------------- result
     def problem(self) -> QPProblem:
