@@ -131,6 +131,7 @@ class RobotModel:
         self.tau_max = clean(model.effortLimit[self._v_idx])
         self.tau_max.flags.writeable = False
         self._has_tau_limits = bool(np.isfinite(self.tau_max).any())
+        self._tau_bounds: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.v_max = clean(model.velocityLimit[self._v_idx])
         self.q_min = np.full(self.na, -np.inf)
         self.q_max = np.full(self.na, np.inf)
@@ -158,8 +159,9 @@ class RobotModel:
         self.v = np.zeros(nv)
         self._zero_a = np.zeros(nv)
         # Views into Pinocchio's data (eigenpy exposes its members by reference): every
-        # update refreshes them in place, without copies. M is symmetrised in place.
+        # update refreshes them in place, without copies.
         data = self.data
+        self._probe_pinocchio()
         pin.computeAllTerms(model, data, self.q, self.v)
         pin.centerOfMass(model, data, self.q, self.v, self._zero_a, False)
         self.M = data.M
@@ -172,14 +174,34 @@ class RobotModel:
         self._minv_valid = False
         pin.computeMinverse(model, data, self.q)
         self.Minv = data.Minv
-        # Pinocchio fills only the upper triangle of M and Minv: flat indices to mirror it
-        il = np.tril_indices(nv, -1)
-        self._lower_flat = np.ravel_multi_index(il, (nv, nv))
-        self._upper_flat = np.ravel_multi_index((il[1], il[0]), (nv, nv))
         self._gravity: np.ndarray | None = None
         self.mass = float(sum(inertia.mass for inertia in model.inertias))
         self.update_time = 0.0
         self.updated = False
+
+    def _probe_pinocchio(self) -> None:
+        """Find out, once, what this Pinocchio version's calls leave in ``data``.
+
+        Recent versions fill both triangles of ``M`` (``crba``) and of ``M^-1``
+        (``computeMinverse``), and ``computeAllTerms`` leaves the bias accelerations
+        (second-order kinematics at ``dv = 0``) in ``data.a``; older versions fill one
+        triangle and may not. :meth:`update` then skips the calls that are not needed.
+        """
+        model, nv = self.model, self.nv
+        data = model.createData()
+        q = pin.neutral(model)
+        v = np.linspace(0.1, 0.5, nv)
+        pin.computeAllTerms(model, data, q, v)
+        M = data.M.copy()
+        bias = [data.a[i].vector.copy() for i in range(model.njoints)]
+        pin.forwardKinematics(model, data, q, v, np.zeros(nv))
+        self._second_fk = any(
+            not np.array_equal(data.a[i].vector, bias[i]) for i in range(model.njoints)
+        )
+        Minv = pin.computeMinverse(model, data, q).copy()
+        self._lower = np.tril(np.ones((nv, nv), dtype=bool), -1)
+        self._sym_M = not np.array_equal(M, M.T)
+        self._sym_Minv = not np.array_equal(Minv, Minv.T)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -240,6 +262,21 @@ class RobotModel:
         self.tau_max[i] = float(tau_max)
         self.tau_max.flags.writeable = False
         self._has_tau_limits = bool(np.isfinite(self.tau_max).any())
+        self._tau_bounds = None
+
+    def torque_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(-tau_max, tau_max, tau_max + 1e-6 max(1, tau_max))``, cached (read-only).
+
+        The last array is the largest ``|tau|`` a controller accepts from a QP before it
+        clips (see ``WholeBodyController``).
+        """
+        if self._tau_bounds is None:
+            lower = -self.tau_max
+            accept = self.tau_max + 1e-6 * np.maximum(1.0, self.tau_max)
+            for arr in (lower, accept):
+                arr.flags.writeable = False
+            self._tau_bounds = (lower, self.tau_max, accept)
+        return self._tau_bounds
 
     def set_velocity_limit(self, joint: str, v_max: float) -> None:
         """Symmetric velocity limit ``|v| <= v_max`` for one joint."""
@@ -288,21 +325,41 @@ class RobotModel:
         wrong shape, NaN or a non-unit base quaternion; the previous state is then kept.
         """
         t0 = time.perf_counter()
-        q, v = self.check_state(q, v)
+        q = as_vector(q, self.nq, "q")
+        v = as_vector(v, self.nv, "v")
         model, data = self.model, self.data
-        self.q[:] = q
-        self.v[:] = v
+        nrm = 1.0
         if self.floating_base:
-            quat = self.q[3:7]
-            quat /= math.sqrt(float(quat @ quat))
-        q = self.q
-        pin.computeAllTerms(model, data, q, v)  # FK(pos, vel), crba, nle, J, com, vcom, Jcom
-        self._symmetrize(self.M)
-        # second-order kinematics at dv = 0 gives the drifts Jdot v
-        pin.forwardKinematics(model, data, q, v, self._zero_a)
+            x, y, z, w = q[3:7].tolist()
+            nrm = math.sqrt(x * x + y * y + z * z + w * w)
+            if not 0.9 < nrm < 1.1:
+                raise InvalidValueError(
+                    f"q[3:7]: expected a unit base quaternion (x, y, z, w), got norm {nrm:.3g}"
+                )
+        self.q[...] = q
+        self.v[...] = v
+        if nrm != 1.0:
+            self.q[3:7] = (x / nrm, y / nrm, z / nrm, w / nrm)
+        q, v = self.q, self.v
+        # one pass: FK (positions, velocities and, at dv = 0, the bias accelerations that
+        # give the drifts Jdot v), crba, nle, joint Jacobians, com, vcom, Jcom
+        pin.computeAllTerms(model, data, q, v)
+        if self._sym_M:
+            np.copyto(self.M, self.M.T, where=self._lower)
+        if self._second_fk:
+            pin.forwardKinematics(model, data, q, v, self._zero_a)
         pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
+        placement_of = pin.updateFramePlacement
+        jacobian_of = pin.getFrameJacobian
+        drift_of = pin.getFrameClassicalAcceleration
         for cache in self._frame_list:
-            self._update_frame(cache)
+            fid = cache.fid
+            cache.placement = placement = placement_of(model, data, fid)
+            cache.R = placement.rotation
+            cache.p = placement.translation
+            cache.J = J = jacobian_of(model, data, fid, _LWA)
+            cache.velocity = J.dot(v)
+            cache.drift = drift_of(model, data, fid, _LWA).vector
         self._minv_valid = False
         if self.need_minv:
             self.mass_matrix_inverse()
@@ -310,20 +367,16 @@ class RobotModel:
         self.updated = True
         self.update_time = time.perf_counter() - t0
 
-    def _symmetrize(self, upper: np.ndarray) -> None:
-        flat = upper.reshape(-1)
-        flat[self._lower_flat] = flat[self._upper_flat]
-
     def _update_frame(self, cache: _FrameCache) -> None:
-        # fresh arrays are rebound rather than copied: Pinocchio allocates them anyway
-        model, data = self.model, self.data
-        placement = pin.updateFramePlacement(model, data, cache.fid)
+        """The quantities of one tracked frame (:meth:`update` inlines the same calls)."""
+        model, data, fid = self.model, self.data, cache.fid
+        placement = pin.updateFramePlacement(model, data, fid)
         cache.placement = placement
         cache.R = placement.rotation
         cache.p = placement.translation
-        cache.J = J = pin.getFrameJacobian(model, data, cache.fid, _LWA)
-        cache.velocity = J @ self.v
-        cache.drift = pin.getFrameClassicalAcceleration(model, data, cache.fid, _LWA).vector
+        cache.J = J = pin.getFrameJacobian(model, data, fid, _LWA)
+        cache.velocity = J.dot(self.v)
+        cache.drift = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).vector
 
     # ------------------------------------------------------------------ accessors
     def _cache(self, frame: str) -> _FrameCache:
@@ -366,7 +419,8 @@ class RobotModel:
         """
         if not self._minv_valid:
             pin.computeMinverse(self.model, self.data, self.q)
-            self._symmetrize(self.Minv)
+            if self._sym_Minv:
+                np.copyto(self.Minv, self.Minv.T, where=self._lower)
             self._minv_valid = True
         return self.Minv
 
