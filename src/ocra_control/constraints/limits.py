@@ -92,9 +92,9 @@ class AccelerationBounds:
         dt: float,
     ) -> tuple[np.ndarray, np.ndarray] | None:
         """``(lower, upper)`` [rad/s^2], or ``None`` when both limits are off."""
-        lo, hi, a, b = self.lower, self.upper, self._a, self._b
         if not (position.enabled or velocity.enabled):
             return None
+        lo, hi, a, b = self.lower, self.upper, self._a, self._b
         if position.enabled:
             h = position.horizon
             k = 2.0 / (h * h)
@@ -113,13 +113,15 @@ class AccelerationBounds:
             np.subtract(v_max, v, out=b)  # upper: (v_max - v) / hv
             b *= 1.0 / hv
             if not position.enabled:
-                lo[:] = a
-                hi[:] = b
+                lo[...] = a
+                hi[...] = b
                 return lo, hi
-            if (a > hi).any() or (b < lo).any():  # contradiction: the velocity bound wins
-                bad = (a > hi) | (b < lo)
-                lo[bad] = a[bad]
-                hi[bad] = b[bad]
             np.maximum(lo, a, out=lo)
             np.minimum(hi, b, out=hi)
+            # the two contradict each other (a > hi or b < lo before the merge) exactly where
+            # the merged range is empty; there the velocity bound wins
+            bad = lo > hi
+            if np.count_nonzero(bad):
+                lo[bad] = a[bad]
+                hi[bad] = b[bad]
         return lo, hi

@@ -138,6 +138,13 @@ class Contact(Task):
         self.Jc, self.F, self.F_lower, self.F_upper = Jc, F, lower, upper
         F[:] = 0.0
         self._write_force_bounds()
+        # the n diagonal 5 x 3 blocks of F as one (n, 5, 3) view, written in one assignment
+        n = F.shape[1] // 3
+        rs, cs = F.strides
+        self._F_blocks = np.lib.stride_tricks.as_strided(
+            F, shape=(n, 5, 3), strides=(5 * rs + 3 * cs, rs, cs), writeable=True
+        )
+        self._friction_block = np.zeros((5, 3))
 
     @property
     def n_forces(self) -> int:
@@ -169,10 +176,9 @@ class Contact(Task):
 
     def _write_friction(self, R: np.ndarray) -> None:
         """Block-diagonal friction rows for a contact frame of world orientation ``R``."""
-        rows = self._pyramid @ R.T  # acts on world-aligned forces
-        F = self.F
-        for i in range(self.n_points):
-            F[5 * i : 5 * i + 5, 3 * i : 3 * i + 3] = rows
+        # every block is pyramid @ R^T (the rows act on world-aligned forces)
+        self._pyramid.dot(R.T, out=self._friction_block)
+        self._F_blocks[...] = self._friction_block
 
     def _write_force_bounds(self) -> None:
         lo, up = self.F_lower, self.F_upper

@@ -61,18 +61,20 @@ class PlanarContact(Contact):
         if not np.all(np.isfinite(pts)):
             raise InvalidValueError(f"contact {name!r}: points must be finite")
         self.points = pts.copy()
-        self._skews = np.zeros((3 * len(pts), 3))
-        # [r]x = [[0, -z, y], [z, 0, -x], [-y, x, 0]]: flat positions and sources of +/- entries
-        plus, src_p, minus, src_m = [], [], [], []
-        for i in range(len(pts)):
-            base = 9 * i
-            x, y, z = 3 * i, 3 * i + 1, 3 * i + 2
-            plus += [base + 2, base + 3, base + 7]
-            src_p += [y, z, x]
-            minus += [base + 1, base + 5, base + 6]
-            src_m += [z, x, y]
-        self._sk_plus, self._sk_src_plus = np.array(plus), np.array(src_p)
-        self._sk_minus, self._sk_src_minus = np.array(minus), np.array(src_m)
+        n = len(pts)
+        # J_c = G J with G = [1_n (x) I3, S] (3 n x 6) and S = -[r_i]x stacked, r_i = R p_i.
+        # S is linear in R: with vec(R) = R^T flattened (R[a, b] at 3 b + a), the entries of
+        # S in column-major order are L vec(R). G is column-major so that they are contiguous.
+        L = np.zeros((9 * n, 9))
+        for i, p in enumerate(pts):
+            for b in range(3):  # r_a = sum_b R[a, b] p_b; -[r]x has r_2 at (0, 1), etc.
+                for a, row, col, sign in ((2, 0, 1, 1.0), (1, 0, 2, -1.0), (2, 1, 0, -1.0),
+                                          (0, 1, 2, 1.0), (1, 2, 0, 1.0), (0, 2, 1, -1.0)):
+                    L[3 * n * col + 3 * i + row, 3 * b + a] += sign * p[b]
+        self._skew_map = L
+        self._G = np.zeros((3 * n, 6), order="F")
+        self._G[:, :3] = np.tile(np.eye(3), (n, 1))
+        self._G_skews = self._G.T[3:].reshape(-1)  # a view: the S block, column-major
         super().__init__(name, frame, **kwargs)  # type: ignore[arg-type]
 
     def _make_motion_task(self, kp: float, kd: float | None) -> MotionTask:
@@ -86,21 +88,18 @@ class PlanarContact(Contact):
         m = self.motion
         if m.kp == 0.0 and m.kd == 0.0:  # the common case: J dv = -Jdot v, no servo
             c = self._frame
-            self.A[:] = c.J
+            self.A[...] = c.J
             np.negative(c.drift, out=self.r)
         else:
             m.update()
 
     def _update_forces(self) -> None:
         c = self._frame
-        n = self.n_points
-        world = (self.points @ c.R.T).ravel()  # world offsets r_i, flattened
-        sk = self._skews.reshape(-1)  # stacked [r_i]x, filled through fixed index maps
-        sk[self._sk_plus] = world[self._sk_src_plus]
-        sk[self._sk_minus] = world[self._sk_src_minus]
-        sk[self._sk_minus] *= -1.0
-        Jc = self.Jc
-        np.matmul(self._skews, c.J[3:], out=Jc)
-        Jc3 = Jc.reshape(n, 3, -1)
-        np.subtract(c.J[:3], Jc3, out=Jc3)
-        self._write_friction(c.R)
+        R = c.R
+        self._skew_map.dot(R.T.ravel(), out=self._G_skews)
+        # J_i = J_v - [R p_i]x J_w, all points at once
+        if self.Jc.flags.c_contiguous:
+            self._G.dot(c.J, out=self.Jc)
+        else:
+            self.Jc[:] = self._G.dot(c.J)
+        self._write_friction(R)

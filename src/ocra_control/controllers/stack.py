@@ -40,8 +40,10 @@ class RowStack:
 
     def normal_equations(self, reg: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """``(A^T W A + reg I, -A^T W r)``: the cost ``0.5 x^T H x + g^T x`` of the stack."""
-        WA = self.A * self.w[:, None]
-        H = self.A.T @ WA
+        WAt = self.A.T * self.w  # A^T W: one product for H, one for g
+        H = WAt.dot(self.A)
         if reg:
-            H.flat[:: H.shape[0] + 1] += reg
-        return H, -(WA.T @ self.r)
+            H.ravel()[:: H.shape[0] + 1] += reg  # H is fresh and contiguous: ravel is a view
+        g = WAt.dot(self.r)
+        np.negative(g, out=g)
+        return H, g

@@ -271,9 +271,38 @@ class MotionTask(Task):
         r = self.r
         np.multiply(self.e, self._kp, out=r)
         r += self._kd * self.de
-        if self._a_ref.any():
-            r += self._a_ref
+        r += self._a_ref
         r -= self.drift
+
+    def _scalar_gains(self) -> bool:
+        """Whether ``kp`` and ``kd`` are scalars (the 3-row fast paths need it)."""
+        return type(self._kp) is float and type(self._kd) is float
+
+    def _finish3(
+        self, e0: float, e1: float, e2: float, d0: float, d1: float, d2: float,
+        a0: float, a1: float, a2: float,
+    ) -> None:
+        """The end of :meth:`update` for a 3-row task with scalar gains, in plain floats.
+
+        ``e`` and ``de`` are the errors, ``a`` the drift ``Jdot v``; writes ``e``, ``de``,
+        ``drift`` and ``r = a_ref + kp e + kd de - a`` (a 3-vector costs more as numpy calls
+        than as float arithmetic).
+        """
+        kp, kd = self._kp, self._kd
+        E, D, A, r = self.e, self.de, self.drift, self.r
+        E[0] = e0
+        E[1] = e1
+        E[2] = e2
+        D[0] = d0
+        D[1] = d1
+        D[2] = d2
+        A[0] = a0
+        A[1] = a1
+        A[2] = a2
+        f0, f1, f2 = self._a_ref.tolist()
+        r[0] = f0 + kp * e0 + kd * d0 - a0
+        r[1] = f1 + kp * e1 + kd * d1 - a1
+        r[2] = f2 + kp * e2 + kd * d2 - a2
 
     @property
     def a_ref(self) -> np.ndarray:

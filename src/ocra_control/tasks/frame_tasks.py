@@ -163,6 +163,23 @@ class PositionTask(_FrameTask):
         self._require_model()
         return self._point()[0]
 
+    def update(self) -> None:
+        if self._has_offset or not self._all or not self._scalar_gains():
+            super().update()
+            return
+        c = self._cache  # the frame origin along x, y, z: plain-float servo
+        self.A[...] = c.J[:3]
+        p = c.p
+        if self._p_des is None:
+            self._p_des = p.copy()
+        px, py, pz = p.tolist()
+        qx, qy, qz = self._p_des.tolist()
+        v = c.velocity.tolist()
+        w = self._v_des.tolist()
+        a = c.drift.tolist()
+        self._finish3(qx - px, qy - py, qz - pz, w[0] - v[0], w[1] - v[1], w[2] - v[2],
+                      a[0], a[1], a[2])
+
     def _compute(self) -> None:
         c = self._cache
         if self._has_offset:
@@ -230,6 +247,22 @@ class OrientationTask(_FrameTask):
     def desired_orientation(self) -> np.ndarray | None:
         """The target rotation matrix (``None`` until set or first updated)."""
         return None if self._R_des is None else self._R_des.copy()
+
+    def update(self) -> None:
+        if not self._scalar_gains():
+            super().update()
+            return
+        c = self._cache
+        R = self._rotation()
+        if self._R_des is None:
+            self._R_des = R.copy()
+        self.A[...] = c.J[3:]
+        e = pin.log3(self._R_des.dot(R.T)).tolist()
+        v = c.velocity.tolist()
+        w = self._w_des.tolist()
+        a = c.drift.tolist()
+        self._finish3(e[0], e[1], e[2], w[0] - v[3], w[1] - v[4], w[2] - v[5],
+                      a[3], a[4], a[5])
 
     def _compute(self) -> None:
         c = self._cache

@@ -65,6 +65,11 @@ class _PostureTask(MotionTask):
 
     def bind(self, model: RobotModel) -> None:
         super().bind(model)
+        # e and de as the rows of one array: with scalar gains, r = [kp, kd] [e; de] is one
+        # product
+        self._errors = np.zeros((2, self.dim))
+        self.e, self.de = self._errors[0], self._errors[1]
+        self._gains = np.zeros(2)
         if self._pending is not None:
             self.set_desired(*self._pending)  # type: ignore[arg-type]
             self._pending = None
@@ -100,6 +105,21 @@ class _PostureTask(MotionTask):
     def desired_q(self) -> np.ndarray | None:
         """The target joint positions (``None`` until set or first updated)."""
         return None if self._q_des is None else self._q_des.copy()
+
+    def update(self) -> None:
+        # the drift of a joint selection is zero: r = a_ref + kp e + kd de
+        self._compute()
+        r = self.r
+        kp, kd = self._kp, self._kd
+        if type(kp) is float and type(kd) is float and r.flags.c_contiguous:
+            gains = self._gains
+            gains[0] = kp
+            gains[1] = kd
+            gains.dot(self._errors, out=r)
+        else:
+            np.multiply(self.e, kp, out=r)
+            r += kd * self.de
+        r += self._a_ref
 
     def _compute(self) -> None:
         model = self.model
