@@ -1,4 +1,4 @@
-"""The full and the reduced formulations of the whole-body QP.
+"""The formulations of the whole-body QP: full, reduced, and acc_force.
 
 Unknown blocks: accelerations ``dv`` (nv), actuated torques ``tau`` (na), contact point forces
 ``f`` (3 per point, world-aligned, acting on the robot). Equations of motion::
@@ -13,8 +13,19 @@ Unknown blocks: accelerations ``dv`` (nv), actuated torques ``tau`` (na), contac
     dv = M^-1 (S^T tau + J_c^T f - h) = T x + t,   T = M^-1 [S^T, J_c^T],   t = -M^-1 h
 
 so every term on ``dv`` is mapped through ``(T, t)``. The QP is smaller (no ``dv``, no
-dynamics rows) but its Hessian is denser. Both give the same solution for the same costs (the
-regularisation on ``dv`` is mapped too), which the tests check.
+dynamics rows) but its Hessian is denser.
+
+*acc_force* (TSID's choice): ``x = [dv, f]``; ``tau`` is eliminated through the actuated rows
+of the dynamics, and the ``nb`` floating-base rows stay as equalities::
+
+    tau = M_a dv + h_a - J_{c,a}^T f = T_tau x + t_tau          (rows a = nb..nv-1)
+    M_b dv - J_{c,b}^T f = -h_b                                   (rows b = 0..nb-1)
+
+No ``M^-1`` is needed, terms on ``dv`` and ``f`` are column slices, and torque limits become
+inequality rows.
+
+All three give the same solution for the same costs (the regularisations are mapped too),
+which the tests check.
 """
 
 from __future__ import annotations
@@ -36,6 +47,7 @@ class Formulation(str, enum.Enum):
 
     FULL = "full"
     REDUCED = "reduced"
+    ACC_FORCE = "acc_force"
 
     @classmethod
     def parse(cls, value: str | Formulation) -> Formulation:
@@ -49,6 +61,21 @@ class Formulation(str, enum.Enum):
             err.kind = "formulation"
             raise err from None
 
+    @property
+    def needs_minv(self) -> bool:
+        """Whether the formulation maps through ``M^-1`` (the model then computes it)."""
+        return self is Formulation.REDUCED
+
+
+def _mapped(size: int, n: int) -> tuple[BlockMap, np.ndarray]:
+    """A mapped block ``T x + t`` whose ``[T | t]`` is one array, and its transpose buffer.
+
+    The buffer ``TT`` is ``[T | t]^T`` (C order, ``(n + 1) x size``): its rows are the columns
+    of ``T`` and ``t``, which the formulations fill with row-contiguous products.
+    """
+    TT = np.zeros((n + 1, size))
+    return BlockMap.mapped(TT[:n].T, TT[n], Tt=TT.T), TT
+
 
 class FormulationMaps:
     """The decision-vector layout and the block maps of one formulation, for fixed sizes."""
@@ -58,49 +85,80 @@ class FormulationMaps:
         nv, na, nf = model.nv, model.na, n_forces
         self.nv, self.na, self.nf = nv, na, nf
         self.nb = model.base_dofs
+        self.T = np.zeros((0, 0))
+        self.t = np.zeros(0)
+        self._TT = np.zeros((0, 0))
         if formulation is Formulation.FULL:
             self.layout = VariableLayout([("dv", nv), ("tau", na), ("f", nf)])
             self.dv = BlockMap.slice_of(self.layout["dv"])
-            self.T = np.zeros((0, 0))
-            self.t = np.zeros(0)
-        else:
+            self.tau = BlockMap.slice_of(self.layout["tau"])
+        elif formulation is Formulation.REDUCED:
             self.layout = VariableLayout([("tau", na), ("f", nf)])
-            self.T = np.zeros((nv, na + nf))
-            self.t = np.zeros(nv)
-            self.dv = BlockMap.mapped(self.T, self.t)
-        self.tau = BlockMap.slice_of(self.layout["tau"])
+            self.dv, self._TT = _mapped(nv, na + nf)
+            self.T, self.t = self.dv.T, self.dv.t
+            self.tau = BlockMap.slice_of(self.layout["tau"])
+        else:
+            self.layout = VariableLayout([("dv", nv), ("f", nf)])
+            self.dv = BlockMap.slice_of(self.layout["dv"])
+            self.tau, self._TT = _mapped(na, nv + nf)
+            self.T, self.t = self.tau.T, self.tau.t
         self.f = BlockMap.slice_of(self.layout["f"])
         self.n = self.layout.size
 
     @property
     def dynamics_rows(self) -> int:
         """Equality rows the dynamics take in this formulation."""
-        return self.nv if self.formulation is Formulation.FULL else 0
+        if self.formulation is Formulation.FULL:
+            return self.nv
+        return self.nb if self.formulation is Formulation.ACC_FORCE else 0
 
     def update(self, model: RobotModel, Jc: np.ndarray) -> None:
-        """Refresh the dv map for the current state (reduced only; needs ``model.Minv``)."""
-        if self.formulation is Formulation.REDUCED:
+        """Refresh the mapped block for the current state (reduced needs ``model.Minv``)."""
+        formulation = self.formulation
+        if formulation is Formulation.FULL:
+            return
+        TT, na, nb = self._TT, self.na, self.nb
+        if formulation is Formulation.REDUCED:
+            # T^T = [S M^-1; J_c M^-1] (M^-1 is symmetric), t = -M^-1 h
             Minv = model.mass_matrix_inverse()
-            T = self.T
-            T[:, : self.na] = Minv[:, self.nb :]
+            TT[:na] = Minv[nb:]
             if self.nf:
-                np.matmul(Minv, Jc.T, out=T[:, self.na :])
-            np.matmul(Minv, model.h, out=self.t)
-            np.negative(self.t, out=self.t)
+                Jc.dot(Minv, out=TT[na:-1])
+            t = TT[-1]
+            Minv.dot(model.h, out=t)
+            np.negative(t, out=t)
+        else:
+            # T_tau^T = [M_a^T; -J_{c,a}], t_tau = h_a
+            nv = self.nv
+            TT[:nv] = model.M[:, nb:]
+            if self.nf:
+                np.negative(Jc[:, nb:], out=TT[nv:-1])
+            TT[-1] = model.h[nb:]
 
     def add_dynamics(self, asm: QPAssembler, model: RobotModel, Jc: np.ndarray) -> None:
-        """Full only: the rows ``M dv - S^T tau - J_c^T f = -h``."""
-        if self.formulation is not Formulation.FULL:
+        """The dynamics equality rows: full ``M dv - S^T tau - J_c^T f = -h``; acc_force the
+        floating-base rows ``M_b dv - J_{c,b}^T f = -h_b``; reduced none."""
+        formulation = self.formulation
+        if formulation is Formulation.REDUCED:
+            return
+        nv, na, nb = self.nv, self.na, self.nb
+        if formulation is Formulation.ACC_FORCE:
+            if not nb:
+                return
+            A, b = asm.equality_rows(nb)
+            A[:, :nv] = model.M[:nb]
+            if self.nf:
+                np.negative(Jc[:, :nb].T, out=A[:, nv:])
+            np.negative(model.h[:nb], out=b)
             return
         A, b = asm.equality_rows(self.nv)
-        nv, na = self.nv, self.na
         A[:, :nv] = model.M
         # -S^T: -1 on the actuated rows of the tau columns
-        A[self.nb :, nv : nv + na].flat[:: na + 1] = -1.0
+        A[nb:, nv : nv + na].flat[:: na + 1] = -1.0
         if self.nf:
             A[:, nv + na :] = -Jc.T
         np.negative(model.h, out=b)
 
     def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(dv, tau, f)`` from a solution ``x``."""
-        return self.dv.value(x), x[self.tau.columns], x[self.f.columns]
+        return self.dv.value(x), self.tau.value(x), x[self.f.columns]

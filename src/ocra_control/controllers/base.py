@@ -1,7 +1,7 @@
 """Machinery shared by the weighted and hierarchical controllers.
 
-A controller owns tasks (contacts are tasks too), a formulation (full or reduced), the limit
-constraints and a QP solver. Every cycle::
+A controller owns tasks (contacts are tasks too), a formulation (full, reduced, acc_force), the
+limit constraints and a QP solver. Every cycle::
 
     model.update(q, v)
     result = controller.compute()
@@ -13,7 +13,8 @@ when a QP fails it returns :meth:`WholeBodyController.fallback_torque` and flags
 
 Hard constraints (in every QP the controller solves):
 
-* equations of motion (full formulation: equality rows; reduced: eliminated),
+* equations of motion (full formulation: equality rows; reduced: eliminated; acc_force:
+  the floating-base rows, the torques eliminated),
 * the no-motion rows of hard contacts (equalities),
 * friction pyramids and normal-force bounds of active contacts,
 * torque limits, joint position limits and joint velocity limits (each can be switched off).
@@ -35,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from ocra_optim.assembly import QPAssembler
+from ocra_optim.assembly import BlockMap, QPAssembler
 from ocra_utils import (
     DuplicateNameError,
     InvalidValueError,
@@ -85,7 +86,8 @@ class WholeBodyController(abc.ABC):
         model: the robot model (``model.update(q, v)`` is called by the user every cycle).
         solver: QP backend name (``"quadprog"``, ``"proxsuite"``, ``"daqp"``, any qpsolvers
             backend), see :func:`ocra_optim.get_solver`.
-        formulation: ``"full"`` (``x = [dv, tau, f]``) or ``"reduced"`` (``x = [tau, f]``).
+        formulation: ``"full"`` (``x = [dv, tau, f]``), ``"reduced"`` (``x = [tau, f]``) or
+            ``"acc_force"`` (``x = [dv, f]``), see :mod:`ocra_control.formulation`.
         dt: control period [s] (velocity-limit horizon, force-task integrals).
         torque_limits, joint_limits, velocity_limits: switch the limit constraints.
         joint_limit_horizon: the horizon ``h`` of the position-limit bound [s].
@@ -139,7 +141,8 @@ class WholeBodyController(abc.ABC):
         self._dirty = True
         self._last_tau: np.ndarray | None = None
         self.last_result: ControllerResult | None = None
-        self.model.need_minv = self._formulation is Formulation.REDUCED
+        self._reg_key: tuple[float, float, int, int] | None = None
+        self.model.need_minv = self._formulation.needs_minv
 
     # ================================================================== configuration
     @property
@@ -150,7 +153,7 @@ class WholeBodyController(abc.ABC):
     @formulation.setter
     def formulation(self, value: str | Formulation) -> None:
         self._formulation = Formulation.parse(value)
-        self.model.need_minv = self._formulation is Formulation.REDUCED
+        self.model.need_minv = self._formulation.needs_minv
         self._dirty = True
 
     def set_solver(self, name: str, **options: Any) -> None:
@@ -286,6 +289,7 @@ class WholeBodyController(abc.ABC):
             if not (isinstance(t, Contact) and (t.hard or not t.no_motion))
         ]
         self._updated_tasks = active
+        self._constraint_rows = self._count_constraint_rows()  # fixed for the layout
         self._layout_stacks(self._cost_tasks)
         self._dirty = False
 
@@ -327,7 +331,7 @@ class WholeBodyController(abc.ABC):
         if self._F.shape[0]:
             asm.add_inequality(maps.f, self._F, self._F_lo, self._F_hi)
         if self.torque_limits.enabled and model.has_torque_limits:
-            lo, hi = self.torque_limits.bounds(model.tau_max)
+            lo, hi, _ = model.torque_bounds()
             asm.add_bounds(maps.tau, lo, hi)
         bounds = self._joint_bounds()
         if bounds is not None:
@@ -347,19 +351,35 @@ class WholeBodyController(abc.ABC):
             asm.add_cost(maps.dv, H, g)
         if torque.size:
             asm.add_least_squares(maps.tau, torque.A, torque.r, torque.w)
-        if regularize and reg["tau"]:
-            asm.add_diagonal_cost(maps.tau, reg["tau"])
         if force.size:
             asm.add_least_squares(maps.f, force.A, force.r, force.w)
-        if regularize and maps.nf and reg["f"]:
-            asm.add_diagonal_cost(maps.f, reg["f"])
+        if not regularize:
+            return
+        tau, f, w_tau, w_f = maps.tau, maps.f, reg["tau"], reg["f"]
+        if tau.columns is not None and maps.nf and tau.columns.stop == f.columns.start:
+            # adjacent slices (full, reduced): one diagonal term for both
+            key = (w_tau, w_f, tau.columns.start, f.columns.stop)
+            if self._reg_key != key:
+                self._reg_key = key
+                self._reg_block = BlockMap.slice_of(slice(key[2], key[3]))
+                self._reg_weights = np.concatenate((np.full(tau.size, w_tau),
+                                                    np.full(maps.nf, w_f)))
+            asm.add_diagonal_cost(self._reg_block, self._reg_weights)
+            return
+        if w_tau:
+            asm.add_diagonal_cost(tau, w_tau)
+        if maps.nf and w_f:
+            asm.add_diagonal_cost(f, w_f)
 
     def constraint_rows(self) -> tuple[int, int]:
         """Equality and inequality rows a QP of the current layout needs (capacity hint)."""
+        return self._constraint_rows
+
+    def _count_constraint_rows(self) -> tuple[int, int]:
         eq = self.maps.dynamics_rows + self._hard.size
         ineq = self._F.shape[0]
-        if self._formulation is Formulation.REDUCED:
-            ineq += self.model.na
+        if self._formulation is not Formulation.FULL:
+            ineq += self.model.na  # mapped joint bounds (reduced) or torque limits (acc_force)
         return eq, ineq
 
     # ================================================================== the cycle
@@ -387,14 +407,19 @@ class WholeBodyController(abc.ABC):
             "assembly": info.get("assembly", 0.0),
             "solve": info.get("solve", 0.0),
         }
-        timings.update(info.get("timings", {}))
-        if x is None or not np.all(np.isfinite(x)):
+        extra = info.get("timings")
+        if extra:
+            timings.update(extra)
+        # x.dot(x) is finite for a finite x (short of overflow, which the exact test settles)
+        if x is None or (not math.isfinite(x.dot(x)) and not np.isfinite(x).all()):
             result = self._fallback(str(info.get("message", "QP failed")))
         else:
             result = self._result_from(x, info)
-        timings["total"] = time.perf_counter() - t_start
+        now = time.perf_counter()
+        timings["total"] = now - t_start
+        if "extract" not in timings:
+            timings["extract"] = now - t_end
         result.timings = timings
-        result.timings.setdefault("extract", time.perf_counter() - t_end)
         self.last_result = result
         return result
 
@@ -406,20 +431,28 @@ class WholeBodyController(abc.ABC):
     def _result_from(self, x: np.ndarray, info: dict[str, Any]) -> ControllerResult:
         model = self.model
         dv, tau, f = self.maps.split(x)
-        tau_max = model.tau_max
         if self.torque_limits.enabled:
-            over = np.abs(tau) - tau_max
-            if np.any(over > 1e-6 * np.maximum(1.0, tau_max)):
+            lower, tau_max, accept = model.torque_bounds()
+            clipped = np.maximum(tau, lower)  # a copy
+            np.minimum(clipped, tau_max, out=clipped)
+            d = tau - clipped
+            if d.dot(d) and (np.abs(tau) > accept).any():  # clipped by more than rounding
+                over = np.abs(tau) - tau_max
                 return self._fallback(
                     f"QP torques exceed the limits by up to {float(np.max(over)):.3g} Nm"
                 )
-            tau = np.clip(tau, -tau_max, tau_max)  # a copy
+            tau = clipped
         else:
             tau = tau.copy()
+        if dv.base is not None:  # a view of x
+            dv = dv.copy()
+        f_eom = f.copy()
+        f_all = f.copy()  # the contacts' forces are views of this copy
         forces: dict[str, np.ndarray] = {}
+        slices = self._force_slices
         for c in self._contacts:
-            c.force = f[self._force_slices[c.name]].copy()
-            forces[c.name] = c.force.reshape(-1, 3)
+            c.force = force = f_all[slices[c.name]]
+            forces[c.name] = force.reshape(-1, 3)
         if len(forces) != self._n_contacts_total:
             for c in self.contacts():
                 if not c.active:
@@ -428,13 +461,13 @@ class WholeBodyController(abc.ABC):
         self._last_tau = tau
         return ControllerResult(
             tau=tau,
-            dv=np.array(dv, copy=True),
+            dv=dv,
             contact_forces=forces,
             status=ControllerStatus.OK,
             iterations=int(info.get("iterations", -1)),
             primal_residual=float(info.get("primal_residual", float("nan"))),
-            level_residuals=list(info.get("level_residuals", [])),
-            eom_terms=(model.M.copy(), model.h.copy(), self._Jc.copy(), f.copy(), model.base_dofs),
+            level_residuals=list(info.get("level_residuals", ())),
+            eom_terms=(model.M.copy(), model.h.copy(), self._Jc.copy(), f_eom, model.base_dofs),
         )
 
     def fallback_torque(self) -> np.ndarray:

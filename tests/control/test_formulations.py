@@ -1,0 +1,187 @@
+"""The acc_force formulation, the row stacks' diagonal path, and the fast per-cycle paths of
+the model, tasks and contacts, against their plain definitions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ocra_control import (
+    FullPostureTask,
+    PartialPostureTask,
+    PoseTask,
+    PositionTask,
+    TorqueTask,
+    WocraController,
+)
+from ocra_control.controllers.stack import RowStack
+from ocra_control.formulation import Formulation
+from ocra_control.tasks._geometry import skew
+from tests.conftest import random_state
+
+from .helpers import friction_violation, icub_standing, perturb_targets
+
+
+def test_acc_force_agrees_with_full_and_reduced(icub):
+    rng = np.random.default_rng(21)
+    ctrls = {f: icub_standing(icub, formulation=f) for f in ("full", "reduced", "acc_force")}
+    ref = ctrls["full"]
+    for _ in range(3):
+        q, v = random_state(icub, rng, spread=0.1, speed=0.2)
+        icub.update(q, v)
+        perturb_targets(ref, icub, rng)
+        for c in ctrls.values():
+            for name in ("com", "r_hand", "l_hand"):
+                c.get_task(name).set_desired(ref.get_task(name).desired_position)
+        out = {f: c.compute() for f, c in ctrls.items()}
+        a = out["full"]
+        for f in ("reduced", "acc_force"):
+            b = out[f]
+            assert b.ok, b.message
+            assert b.eom_residual < 1e-8
+            assert friction_violation(b, ctrls[f]) < 1e-8
+            assert np.all(np.abs(b.tau) <= icub.tau_max + 1e-8)
+            np.testing.assert_allclose(a.tau, b.tau, atol=1e-6)
+            np.testing.assert_allclose(a.dv, b.dv, atol=1e-6)
+        lo, hi = ctrls["acc_force"]._joint_bounds()
+        ddq = out["acc_force"].dv[icub.base_dofs:]
+        assert np.all(ddq >= lo - 1e-7) and np.all(ddq <= hi + 1e-7)
+
+
+def test_acc_force_on_a_fixed_base_and_its_torque_rows(panda):
+    rng = np.random.default_rng(22)
+    q, v = random_state(panda, rng)
+    panda.update(q, v)
+    results = []
+    for formulation in ("reduced", "acc_force"):
+        ctrl = WocraController(panda, formulation=formulation)
+        assert ctrl.formulation is Formulation.parse(formulation)
+        tcp = ctrl.add_task(PoseTask("tcp", "panda_hand_tcp", kp=100.0, weight=10.0))
+        tcp.set_desired(tcp.current_placement())
+        ctrl.add_task(FullPostureTask("posture", kp=10.0, weight=0.1))
+        push = ctrl.add_task(TorqueTask("push", joints=["panda_joint2"], weight=1e3))
+        push.set_desired([500.0])  # drives joint 2 onto its torque limit
+        results.append(ctrl.compute())
+        assert ctrl.maps.dynamics_rows == 0  # no floating base: no dynamics rows left
+    a, b = results
+    assert a.ok and b.ok and b.eom_residual < 1e-8
+    assert b.tau[1] == pytest.approx(panda.tau_max[1], abs=1e-6)
+    np.testing.assert_allclose(a.tau, b.tau, atol=1e-6)
+
+
+def test_row_stack_normal_equations(icub):
+    icub.update(icub.home, np.zeros(icub.nv))
+    rng = np.random.default_rng(23)
+    tasks = [FullPostureTask("posture", kp=3.0, weight=0.5),
+             PositionTask("hand", "r_hand", kp=5.0, weight=2.0),
+             PartialPostureTask("part", list(icub.joint_names[:3]), kp=1.0, weight=3.0)]
+    for t in tasks:
+        t.bind(icub)
+    stack = RowStack(tasks, icub.nv)
+    for t in tasks:
+        t.update()
+    stack.r[:] = rng.standard_normal(stack.size)
+    A, w, r = stack.A, stack.w, stack.r
+    H, g = stack.normal_equations(1e-4)
+    np.testing.assert_allclose(H, A.T @ (w[:, None] * A) + 1e-4 * np.eye(icub.nv), atol=1e-12)
+    np.testing.assert_allclose(g, -(A.T @ (w * r)), atol=1e-12)
+    for t in tasks:  # every task reads and writes its own rows
+        np.testing.assert_array_equal(A[stack.rows[t.name]], t.A)
+
+
+def test_model_update_paths_match_plain_pinocchio(icub):
+    rng = np.random.default_rng(24)
+    q, v = random_state(icub, rng)
+    q[3:7] *= 1.05  # a slightly denormalised quaternion is normalised
+    icub.need_minv = True
+    icub.update(q, v)
+    qn = q.copy()
+    qn[3:7] /= np.linalg.norm(qn[3:7])
+    np.testing.assert_allclose(icub.q, qn, atol=1e-15)
+    data = icub.model.createData()
+    M = pin.crba(icub.model, data, qn)
+    M = np.triu(M) + np.triu(M, 1).T
+    np.testing.assert_array_equal(icub.M, icub.M.T)
+    np.testing.assert_allclose(icub.M, M, atol=1e-12)
+    np.testing.assert_array_equal(icub.Minv, icub.Minv.T)
+    np.testing.assert_allclose(icub.Minv @ M, np.eye(icub.nv), atol=1e-8)
+    pin.forwardKinematics(icub.model, data, qn, v, np.zeros(icub.nv))
+    for frame in ("r_hand", "l_sole", "chest"):
+        fid = icub.model.getFrameId(frame)
+        drift = pin.getFrameClassicalAcceleration(icub.model, data, fid,
+                                                  pin.LOCAL_WORLD_ALIGNED).vector
+        np.testing.assert_allclose(icub.drift(frame), drift, atol=1e-10)
+        np.testing.assert_allclose(icub.frame_velocity(frame), icub.jacobian(frame) @ v,
+                                   atol=1e-12)
+
+
+def test_contact_rows_match_their_definition(icub):
+    rng = np.random.default_rng(25)
+    q, v = random_state(icub, rng)
+    icub.update(q, v)
+    ctrl = icub_standing(icub)
+    ctrl.compute()
+    for contact in ctrl.contacts():
+        R = icub.rotation(contact.frame)
+        J = icub.jacobian(contact.frame)
+        Jc = np.vstack([J[:3] - skew(R @ p) @ J[3:] for p in contact.points])
+        np.testing.assert_allclose(contact.Jc, Jc, atol=1e-12)
+        block = contact.friction_rows_local() @ R.T
+        n = contact.n_points
+        F = np.kron(np.eye(n), np.ones((5, 3))) * np.tile(block, (n, n))
+        np.testing.assert_allclose(contact.F, F, atol=1e-15)
+    contact = ctrl.get_task("l_sole")
+    contact.mu = 0.6  # the pyramid follows the friction coefficient
+    ctrl.compute()
+    R = icub.rotation(contact.frame)
+    np.testing.assert_allclose(contact.F[:5, :3], contact.friction_rows_local() @ R.T,
+                               atol=1e-15)
+
+
+def test_three_row_fast_paths_match_the_generic_servo(icub):
+    rng = np.random.default_rng(26)
+    q, v = random_state(icub, rng)
+    icub.update(q, v)
+    fast = PositionTask("fast", "r_hand", kp=7.0, kd=3.0)
+    slow = PositionTask("slow", "r_hand", kp=np.full(3, 7.0), kd=np.full(3, 3.0))
+    for t in (fast, slow):
+        t.bind(icub)
+        t.set_desired(icub.position("r_hand") + 0.01, (0.1, 0.2, 0.3), (1.0, -1.0, 0.5))
+        t.update()
+    np.testing.assert_allclose(fast.r, slow.r, atol=1e-12)
+    np.testing.assert_allclose(fast.e, slow.e, atol=1e-15)
+    np.testing.assert_allclose(fast.de, slow.de, atol=1e-15)
+    np.testing.assert_array_equal(fast.A, slow.A)
+
+
+def test_acceleration_bounds_match_their_definition():
+    """Random states, many beyond their limits: the merged bounds, velocity winning where
+    the position and velocity bounds contradict each other."""
+    from ocra_control.constraints.limits import (
+        AccelerationBounds,
+        JointLimits,
+        JointVelocityLimits,
+    )
+
+    rng = np.random.default_rng(27)
+    n, h, dt = 40, 0.1, 1e-3
+    q_min, q_max = -np.ones(n), np.ones(n)
+    q_min[:3], q_max[:3] = -np.inf, np.inf
+    v_max = rng.uniform(0.5, 3.0, n)
+    bounds = AccelerationBounds(n)
+    contradictions = 0
+    for _ in range(20):
+        q = rng.uniform(-1.6, 1.6, n)
+        v = rng.uniform(-3.0, 3.0, n)
+        lo, hi = bounds.evaluate(JointLimits(horizon=h), JointVelocityLimits(), q, v,
+                                 q_min, q_max, v_max, dt)
+        k = 2.0 / h**2
+        plo, phi = k * (q_min - q - v * h), k * (q_max - q - v * h)
+        a, b = (-v_max - v) / dt, (v_max - v) / dt
+        bad = (a > phi) | (b < plo)
+        contradictions += int(bad.sum())
+        np.testing.assert_allclose(lo, np.where(bad, a, np.maximum(plo, a)), rtol=1e-12)
+        np.testing.assert_allclose(hi, np.where(bad, b, np.minimum(phi, b)), rtol=1e-12)
+        assert np.all(lo <= hi)
+    assert contradictions > 0
