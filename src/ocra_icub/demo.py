@@ -92,7 +92,7 @@ class DemoSummary:
 def run_standing_demo(
     duration: float = 5.0,
     *,
-    solver: str = "quadprog",
+    solver: str = "daqp",
     formulation: str = "reduced",
     controller: type[WholeBodyController] = WocraController,
     dt: float = 1e-3,
@@ -162,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of ``ocra-demo``."""
     parser = argparse.ArgumentParser(prog="ocra-demo", description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds")
-    parser.add_argument("--solver", default="quadprog")
+    parser.add_argument("--solver", default="daqp")
     parser.add_argument("--formulation", default="reduced", choices=["full", "reduced"])
     parser.add_argument("--log", help="save the telemetry to this .npz file")
     parser.add_argument("--plot", help="plot the telemetry to this .png file")
