@@ -254,3 +254,17 @@ def test_timings_are_reported(icub):
     for phase in ("model", "tasks", "assembly", "solve", "total"):
         assert result.timings[phase] > 0
     assert result.iterations >= 0
+
+
+def test_two_hard_contacts_on_one_body_are_refused(icub):
+    from ocra_control import PointContact
+
+    ctrl = WocraController(icub)
+    ctrl.add_task(PointContact("toe", "l_sole", offset=[0.1, 0.0, 0.0]))
+    with pytest.raises(InvalidValueError, match="same rigid body"):
+        ctrl.add_task(PointContact("heel", "l_sole", offset=[-0.05, 0.0, 0.0]))
+    # soft point contacts on one body are fine, and so is a hard one on the other foot
+    ctrl.add_task(PointContact("heel", "l_sole", offset=[-0.05, 0.0, 0.0], hard=False))
+    ctrl.add_task(PointContact("r_toe", "r_sole", offset=[0.1, 0.0, 0.0]))
+    icub.update(icub.home, np.zeros(icub.nv))
+    assert ctrl.compute().ok

@@ -181,10 +181,33 @@ class WholeBodyController(abc.ABC):
                 task.contact.name, self._tasks, f"(the contact of force task {task.name!r})"
             )
         task.bind(self.model)
+        if isinstance(task, Contact):
+            self._check_hard_contacts(task)
         self._tasks[task.name] = task
         task.add_listener(self._on_task_change)
         self._dirty = True
         return task
+
+    def _check_hard_contacts(self, contact: Contact) -> None:
+        """Refuse two hard no-motion contacts on one rigid body.
+
+        Their equality rows would be linearly dependent (two points of a body: 6 rows of
+        rank 5; four corners: 12 rows of rank 6), which active-set solvers such as quadprog
+        reject as inconsistent.
+        """
+        if not (contact.no_motion and contact.hard):
+            return
+        frames = self.model.model.frames
+        body = frames[self.model.frame_id(contact.frame)].parentJoint
+        for other in self._tasks.values():
+            if (isinstance(other, Contact) and other.no_motion and other.hard
+                    and frames[self.model.frame_id(other.frame)].parentJoint == body):
+                raise InvalidValueError(
+                    f"contacts {other.name!r} and {contact.name!r} are both hard on the same "
+                    f"rigid body (joint {self.model.model.names[body]!r}): their no-motion rows "
+                    "would be linearly dependent; use one PlanarContact through all the "
+                    "points, or make the point contacts soft (hard=False)"
+                )
 
     def add_tasks(self, tasks: Iterable[Task]) -> list[Task]:
         """Add several tasks atomically: if one fails, none is added."""
