@@ -34,6 +34,7 @@ import json
 import math
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -49,6 +50,9 @@ from ocra_control import (
     WocraController,
 )
 from ocra_icub import load_model
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from cycle import summarize  # the same statistics as bench/cycle.py
 
 LEVELS = {"com": 0, "r_hand": 1, "l_hand": 1, "posture": 2, "torso": 2}
 PHASES = ("level0", "level1", "level2", "assembly", "solve", "cycle")
@@ -113,14 +117,6 @@ def run(config: str, cycles: int, solver: str, formulation: str,
         q = pin.integrate(model.model, q, v * dt)
     return {"samples": samples, "fallbacks": fallbacks, "qp_stages_per_cycle": qp_levels / cycles,
             "com_rms_mm": 1e3 * math.sqrt(err2 / cycles)}
-
-
-def summarize(samples: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
-    """Median and p95 in microseconds per phase."""
-    return {
-        p: {"median_us": float(np.median(s) * 1e6), "p95_us": float(np.percentile(s, 95) * 1e6)}
-        for p, s in samples.items()
-    }
 
 
 def main(argv: list[str] | None = None) -> int:

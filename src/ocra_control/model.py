@@ -307,27 +307,15 @@ class RobotModel:
 
     def check_state(self, q: npt.ArrayLike, v: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Validate a state: shapes ``(nq,)``, ``(nv,)``, finite, unit base quaternion."""
-        q = as_vector(q, self.nq, "q")
-        v = as_vector(v, self.nv, "v")
-        if self.floating_base:
-            x, y, z, w = q[3:7].tolist()
-            nrm = math.sqrt(x * x + y * y + z * z + w * w)
-            if not 0.9 < nrm < 1.1:
-                raise InvalidValueError(
-                    f"q[3:7]: expected a unit base quaternion (x, y, z, w), got norm {nrm:.3g}"
-                )
+        q, v, _ = self._checked_state(q, v)
         return q, v
 
-    def update(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
-        """Compute every per-cycle quantity at the state ``(q, v)``.
-
-        Raises :class:`~ocra_utils.ShapeError` / :class:`~ocra_utils.InvalidValueError` on a
-        wrong shape, NaN or a non-unit base quaternion; the previous state is then kept.
-        """
-        t0 = time.perf_counter()
+    def _checked_state(
+        self, q: npt.ArrayLike, v: npt.ArrayLike
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """:meth:`check_state`, also returning the base quaternion's norm (1 if fixed base)."""
         q = as_vector(q, self.nq, "q")
         v = as_vector(v, self.nv, "v")
-        model, data = self.model, self.data
         nrm = 1.0
         if self.floating_base:
             x, y, z, w = q[3:7].tolist()
@@ -336,10 +324,21 @@ class RobotModel:
                 raise InvalidValueError(
                     f"q[3:7]: expected a unit base quaternion (x, y, z, w), got norm {nrm:.3g}"
                 )
+        return q, v, nrm
+
+    def update(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
+        """Compute every per-cycle quantity at the state ``(q, v)``.
+
+        Raises :class:`~ocra_utils.ShapeError` / :class:`~ocra_utils.InvalidValueError` on a
+        wrong shape, NaN or a non-unit base quaternion; the previous state is then kept.
+        """
+        t0 = time.perf_counter()
+        q, v, nrm = self._checked_state(q, v)
+        model, data = self.model, self.data
         self.q[...] = q
         self.v[...] = v
         if nrm != 1.0:
-            self.q[3:7] = (x / nrm, y / nrm, z / nrm, w / nrm)
+            self.q[3:7] /= nrm
         q, v = self.q, self.v
         # one pass: FK (positions, velocities and, at dv = 0, the bias accelerations that
         # give the drifts Jdot v), crba, nle, joint Jacobians, com, vcom, Jcom
