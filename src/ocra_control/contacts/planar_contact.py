@@ -21,7 +21,7 @@ import numpy.typing as npt
 from ocra_utils import InvalidValueError, ShapeError
 
 from ..tasks.base import MotionTask
-from ..tasks.frame_tasks import PoseTask
+from ..tasks.pose import PoseTask
 from .base import Contact
 
 __all__ = ["PlanarContact", "rectangle_corners"]

@@ -12,7 +12,7 @@ from ocra_utils import as_vector
 
 from ..tasks._geometry import point_terms
 from ..tasks.base import MotionTask
-from ..tasks.frame_tasks import PositionTask
+from ..tasks.position import PositionTask
 from .base import Contact
 
 __all__ = ["PointContact"]

@@ -3,7 +3,9 @@
 from .base import MotionTask, Task
 from .com import CoMTask
 from .force import ContactForceTask
-from .frame_tasks import OrientationTask, PoseTask, PositionTask
+from .orientation import OrientationTask
+from .pose import PoseTask
+from .position import PositionTask
 from .posture import FullPostureTask, PartialPostureTask
 from .torque import TorqueTask
 

@@ -35,10 +35,10 @@ from ocra_utils.xml import Problems
 from ..contacts.base import Contact
 from ..contacts.planar_contact import PlanarContact
 from ..contacts.point_contact import PointContact
+from ..tasks import OrientationTask, PoseTask, PositionTask
 from ..tasks.base import Task
 from ..tasks.com import CoMTask
 from ..tasks.force import ContactForceTask
-from ..tasks.frame_tasks import OrientationTask, PoseTask, PositionTask
 from ..tasks.posture import FullPostureTask, PartialPostureTask
 from ..tasks.torque import TorqueTask
 from .parser import load_taskset

@@ -26,10 +26,10 @@ from ocra_utils.conversions import matrix_to_quat, quat_xyzw_to_wxyz
 from ..contacts.base import Contact
 from ..contacts.planar_contact import PlanarContact
 from ..contacts.point_contact import PointContact
+from ..tasks import OrientationTask, PoseTask, PositionTask
 from ..tasks.base import MotionTask, Task
 from ..tasks.com import CoMTask
 from ..tasks.force import ContactForceTask
-from ..tasks.frame_tasks import OrientationTask, PoseTask, PositionTask
 from ..tasks.posture import FullPostureTask, PartialPostureTask
 from ..tasks.torque import TorqueTask
 from .spec import LimitsSpec, TaskSet, TaskSpec

@@ -1,0 +1,87 @@
+"""Orientation of a frame.
+
+Rows are world-frame angular accelerations [rad/s^2]; the error ``e = log(R_des R^T)`` is
+the world-frame rotation vector from the current orientation to the desired one.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from .frame_task import FrameTask, as_rotation
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
+
+__all__ = ["OrientationTask"]
+
+
+class OrientationTask(FrameTask):
+    """Orientation of a frame (3 angular rows, world-aligned)."""
+
+    type_name: ClassVar[str] = "orientation"
+
+    def __init__(self, name: str, frame: str, **kwargs: object) -> None:
+        super().__init__(name, frame, **kwargs)  # type: ignore[arg-type]
+        self._R_des: np.ndarray | None = None
+        self._w_des = np.zeros(3)
+
+    def _bind(self, model: RobotModel) -> int:
+        self._bind_frame(model)
+        return 3
+
+    def set_desired(
+        self,
+        orientation: object = None,
+        velocity: npt.ArrayLike | None = None,
+        acceleration: npt.ArrayLike | None = None,
+    ) -> None:
+        """Desired orientation (3x3, quaternion x y z w, or SE3), angular velocity/acceleration.
+
+        Angular rates are world-frame [rad/s], [rad/s^2]; 6-vectors [linear; angular] are
+        accepted too (their angular part is used).
+        """
+        if orientation is not None:
+            self._R_des = as_rotation(orientation, f"task {self.name!r}: desired orientation")
+        vel = None if velocity is None else np.asarray(velocity, dtype=float)
+        acc = None if acceleration is None else np.asarray(acceleration, dtype=float)
+        if vel is not None and vel.shape == (6,):
+            vel = vel[3:]
+        if acc is not None and acc.shape == (6,):
+            acc = acc[3:]
+        self._w_des, self.a_ref = self._set_rates(vel, acc, 3)
+
+    @property
+    def desired_orientation(self) -> np.ndarray | None:
+        """The target rotation matrix (``None`` until set or first updated)."""
+        return None if self._R_des is None else self._R_des.copy()
+
+    def update(self) -> None:
+        if not self._scalar_gains():
+            super().update()
+            return
+        c = self._cache
+        R = self._rotation()
+        if self._R_des is None:
+            self._R_des = R.copy()
+        self.A[...] = c.J[3:]
+        e = pin.log3(self._R_des.dot(R.T)).tolist()
+        v = c.velocity.tolist()
+        w = self._w_des.tolist()
+        a = c.drift.tolist()
+        self._finish3(e[0], e[1], e[2], w[0] - v[3], w[1] - v[4], w[2] - v[5],
+                      a[3], a[4], a[5])
+
+    def _compute(self) -> None:
+        c = self._cache
+        R = self._rotation()
+        if self._R_des is None:
+            self._R_des = R.copy()
+        self.A[:] = c.J[3:]
+        self.drift[:] = c.drift[3:]
+        self.e[:] = pin.log3(self._R_des @ R.T)
+        np.subtract(self._w_des, c.velocity[3:], out=self.de)

@@ -1,0 +1,116 @@
+"""Position of a point of a frame (OCRA's ``cartesian`` task).
+
+The point is ``p = p_F + R_F o`` (``o`` an offset in the frame, [m]); rows are world-frame
+accelerations of ``p`` along the selected axes [m/s^2]; error ``e = p_des - p``.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from ocra_utils import as_vector
+
+from ._geometry import axes_name, parse_axes, point_terms
+from .frame_task import FrameTask
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
+
+__all__ = ["PositionTask"]
+
+
+class PositionTask(FrameTask):
+    """Position of a point of a frame, along selectable world axes (OCRA's ``cartesian``)."""
+
+    type_name: ClassVar[str] = "cartesian"
+
+    def __init__(self, name: str, frame: str, *, axes: str = "xyz", **kwargs: object) -> None:
+        super().__init__(name, frame, **kwargs)  # type: ignore[arg-type]
+        self.axes = parse_axes(axes, name)
+        self._all = len(self.axes) == 3
+        self._p_des: np.ndarray | None = None
+        self._v_des = np.zeros(3)
+        self._J3 = np.zeros((3, 0))
+
+    def _bind(self, model: RobotModel) -> int:
+        self._bind_frame(model)
+        self._J3 = np.zeros((3, model.nv))
+        return len(self.axes)
+
+    def set_desired(
+        self,
+        position: npt.ArrayLike | pin.SE3 | None = None,
+        velocity: npt.ArrayLike | None = None,
+        acceleration: npt.ArrayLike | None = None,
+    ) -> None:
+        """Desired world position [m] (or an SE3: its translation), velocity, acceleration."""
+        if position is not None:
+            if isinstance(position, pin.SE3):
+                position = position.translation
+            self._p_des = as_vector(position, 3, f"task {self.name!r}: desired position").copy()
+        vel = None if velocity is None else np.asarray(velocity, dtype=float)
+        acc = None if acceleration is None else np.asarray(acceleration, dtype=float)
+        if vel is not None and vel.shape == (6,):
+            vel = vel[:3]
+        if acc is not None and acc.shape == (6,):
+            acc = acc[:3]
+        self._v_des, a3 = self._set_rates(vel, acc, 3)
+        self.a_ref = a3[self.axes]
+
+    @property
+    def desired_position(self) -> np.ndarray | None:
+        """The target position (``None`` until set or first updated)."""
+        return None if self._p_des is None else self._p_des.copy()
+
+    def current_position(self) -> np.ndarray:
+        """World position of the controlled point [m]."""
+        self._require_model()
+        return self._point()[0]
+
+    def update(self) -> None:
+        if self._has_offset or not self._all or not self._scalar_gains():
+            super().update()
+            return
+        c = self._cache  # the frame origin along x, y, z: plain-float servo
+        self.A[...] = c.J[:3]
+        p = c.p
+        if self._p_des is None:
+            self._p_des = p.copy()
+        px, py, pz = p.tolist()
+        qx, qy, qz = self._p_des.tolist()
+        v = c.velocity.tolist()
+        w = self._v_des.tolist()
+        a = c.drift.tolist()
+        self._finish3(qx - px, qy - py, qz - pz, w[0] - v[0], w[1] - v[1], w[2] - v[2],
+                      a[0], a[1], a[2])
+
+    def _compute(self) -> None:
+        c = self._cache
+        if self._has_offset:
+            p, r = self._point()
+            v_p, a_p = point_terms(c.J, c.velocity, c.drift, r, self._J3)
+            J3 = self._J3
+        else:  # the frame origin itself
+            p, v_p, a_p, J3 = c.p, c.velocity[:3], c.drift[:3], c.J[:3]
+        if self._p_des is None:
+            self._p_des = p.copy()
+        if self._all:
+            self.A[:] = J3
+            self.drift[:] = a_p
+            np.subtract(self._p_des, p, out=self.e)
+            np.subtract(self._v_des, v_p, out=self.de)
+        else:
+            ax = self.axes
+            self.A[:] = J3[ax]
+            self.drift[:] = a_p[ax]
+            self.e[:] = (self._p_des - p)[ax]
+            self.de[:] = (self._v_des - v_p)[ax]
+
+    def describe(self) -> dict[str, object]:
+        out = super().describe()
+        out["axes"] = axes_name(self.axes)
+        return out
