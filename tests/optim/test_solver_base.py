@@ -86,6 +86,8 @@ def test_solve_time_excludes_the_preparation() -> None:
         (([1.0, 1.0], SolveStatus.MAX_ITER), SolveStatus.MAX_ITER),
     ],
 )
+# an inf in x meets zeros of H: the NaN that makes the check fail also raises a warning
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")
 def test_failures_become_solutions(item: Any, status: SolveStatus) -> None:
     solver = FakeSolver([item])
     sol = solver.solve(problem2())
