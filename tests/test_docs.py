@@ -25,3 +25,11 @@ def test_tutorial_runs(capsys):
     assert "ControllerStatus.OK" in out
     com = namespace["com"]
     assert float(abs(com.error).max()) < 2e-3  # converged to the shifted CoM
+
+
+def test_readme_example_runs():
+    readme = DOCS.parent / "README.md"
+    code = _python_blocks(readme)[0]
+    namespace: dict[str, object] = {}
+    exec(compile(code, "README.md", "exec"), namespace)
+    assert namespace["result"].ok
