@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -40,9 +40,25 @@ from ocra_utils import (
     as_vector,
 )
 
-__all__ = ["RobotModel"]
+__all__ = ["RobotModel", "pinocchio_model_from_urdf"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def pinocchio_model_from_urdf(path: str | Path, floating_base: bool = True) -> pin.Model:
+    """The Pinocchio model of a URDF file, with a free-flyer root joint if ``floating_base``.
+
+    Raises :class:`~ocra_utils.ModelError` for a missing or unreadable file.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ModelError(f"URDF file {str(path)!r} does not exist")
+    try:
+        if floating_base:
+            return pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+        return pin.buildModelFromUrdf(str(path))
+    except Exception as exc:  # pinocchio raises plain RuntimeError/ValueError
+        raise ModelError(f"could not load URDF {str(path)!r}: {exc}") from exc
 
 
 class _FrameCache:
@@ -210,21 +226,10 @@ class RobotModel:
         path: str | Path,
         *,
         floating_base: bool = True,
-        package_dirs: Sequence[str] | None = None,
         **kwargs: object,
     ) -> RobotModel:
         """Build from a URDF file; ``floating_base`` adds a free-flyer root joint."""
-        path = Path(path)
-        if not path.is_file():
-            raise ModelError(f"URDF file {str(path)!r} does not exist")
-        try:
-            if floating_base:
-                model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
-            else:
-                model = pin.buildModelFromUrdf(str(path))
-        except Exception as exc:  # pinocchio raises plain RuntimeError/ValueError
-            raise ModelError(f"could not load URDF {str(path)!r}: {exc}") from exc
-        return cls(model, **kwargs)  # type: ignore[arg-type]
+        return cls(pinocchio_model_from_urdf(path, floating_base), **kwargs)  # type: ignore[arg-type]
 
     # ------------------------------------------------------------------ names and limits
     def joint_index(self, joint: str) -> int:

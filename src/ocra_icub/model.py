@@ -20,7 +20,8 @@ import numpy as np
 import pinocchio as pin
 
 from ocra_control import RobotModel
-from ocra_utils import ModelError, UnknownNameError
+from ocra_control.model import pinocchio_model_from_urdf
+from ocra_utils import UnknownNameError
 
 __all__ = [
     "DEFAULT_VARIANT",
@@ -117,13 +118,7 @@ def load_model(
         torque_limits: per-joint overrides on top of :data:`ICUB_TORQUE_LIMITS` [Nm].
     """
     path = urdf_path(variant)
-    try:
-        if floating_base:
-            pmodel = pin.buildModelFromUrdf(path, pin.JointModelFreeFlyer())
-        else:
-            pmodel = pin.buildModelFromUrdf(path)
-    except Exception as exc:
-        raise ModelError(f"could not load iCub variant {variant!r} from {path}: {exc}") from exc
+    pmodel = pinocchio_model_from_urdf(path, floating_base)
     pmodel.name = variant
     limits = {k: v for k, v in ICUB_TORQUE_LIMITS.items() if pmodel.existJointName(k)}
     limits.update(torque_limits or {})

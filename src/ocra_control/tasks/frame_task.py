@@ -77,8 +77,6 @@ class FrameTask(MotionTask):
         self._has_rot_offset = not np.allclose(self.offset_rotation, np.eye(3))
         self._has_offset = bool(np.any(self.offset != 0.0))
         self._cache = None
-        self._v_des6 = np.zeros(6)
-        self._a_des6 = np.zeros(6)
 
     def _bind_frame(self, model: RobotModel) -> None:
         self._cache = model.track_frame(self.frame)

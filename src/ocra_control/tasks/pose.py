@@ -38,6 +38,7 @@ class PoseTask(FrameTask):
         self._e6 = np.zeros(6)
         self._de6 = np.zeros(6)
         self._d6 = np.zeros(6)
+        self._v_des6 = np.zeros(6)
         self._a6 = np.zeros(6)
 
     def _bind(self, model: RobotModel) -> int:
