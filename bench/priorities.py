@@ -40,16 +40,12 @@ import numpy as np
 import pinocchio as pin
 
 from ocra_control import (
-    CoMTask,
-    FullPostureTask,
     HocraController,
     HybridController,
-    OrientationTask,
-    PlanarContact,
-    PositionTask,
     WocraController,
 )
 from ocra_icub import load_model
+from ocra_icub.demo import build_standing_controller
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from cycle import summarize  # the same statistics as bench/cycle.py
@@ -61,24 +57,16 @@ CONFIGS = ("wocra", "hocra", "hybrid", "hybrid-soft", "hocra-qp")
 
 def build(model, config: str, solver: str, formulation: str):
     """The iCub standing controller of the module docstring for one configuration."""
-    kwargs = {"solver": solver, "formulation": formulation}
+    kwargs: dict[str, object] = {"solver": solver, "formulation": formulation}
     if config == "wocra":
-        ctrl = WocraController(model, **kwargs)
+        cls: type = WocraController
     elif config.startswith("hybrid"):
-        ctrl = HybridController(model, **kwargs)
+        cls = HybridController
     else:
-        shortcuts = config != "hocra-qp"
-        ctrl = HocraController(model, fast_path=shortcuts, working_set=shortcuts, **kwargs)
-    for sole in model.sole_frames:
-        ctrl.add_task(PlanarContact(sole, sole, model.sole_corners[sole], mu=0.3))
-    ctrl.add_task(CoMTask("com", kp=400.0, weight=100.0))
-    ctrl.add_task(FullPostureTask("posture", kp=10.0, weight=0.01))
-    ctrl.add_task(OrientationTask("torso", "chest", kp=20.0, weight=1.0))
-    ctrl.add_task(PositionTask("r_hand", "r_hand", kp=100.0, weight=100.0))
-    ctrl.add_task(PositionTask("l_hand", "l_hand", kp=100.0, weight=100.0))
-    if config != "wocra":
-        for name, level in LEVELS.items():
-            ctrl.get_task(name).level = level
+        cls = HocraController
+        kwargs["fast_path"] = kwargs["working_set"] = config != "hocra-qp"
+    ctrl = build_standing_controller(model, cls, levels=None if config == "wocra" else LEVELS,
+                                     **kwargs)
     if config == "hybrid-soft":
         ctrl.set_priority("r_hand", "posture", 0.5)
         ctrl.set_priority("l_hand", "posture", 0.5)

@@ -25,31 +25,17 @@ import numpy as np
 import pinocchio as pin
 
 from ocra_control import (
-    CoMTask,
-    FullPostureTask,
     HybridController,
-    OrientationTask,
-    PlanarContact,
-    PositionTask,
 )
 from ocra_icub import load_model
+from ocra_icub.demo import build_standing_controller
 
 LEVELS = {"com": 0, "r_hand": 1, "l_hand": 1, "torso": 2, "posture": 2}
 JOINTS = ("r_shoulder_pitch", "r_elbow")
 
 
 def build(model) -> HybridController:
-    ctrl = HybridController(model)
-    for sole in model.sole_frames:
-        ctrl.add_task(PlanarContact(sole, sole, model.sole_corners[sole], mu=0.3))
-    ctrl.add_task(CoMTask("com", kp=400.0, weight=100.0))
-    ctrl.add_task(FullPostureTask("posture", kp=10.0, weight=0.01))
-    ctrl.add_task(OrientationTask("torso", "chest", kp=20.0, weight=1.0))
-    ctrl.add_task(PositionTask("r_hand", "r_hand", kp=100.0, weight=100.0))
-    ctrl.add_task(PositionTask("l_hand", "l_hand", kp=100.0, weight=100.0))
-    for name, level in LEVELS.items():
-        ctrl.get_task(name).level = level
-    return ctrl
+    return build_standing_controller(model, HybridController, levels=LEVELS)
 
 
 def run(duration: float, settle: float = 0.1, after: float = 0.6,

@@ -15,6 +15,7 @@ import argparse
 import math
 import sys
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,22 +34,45 @@ from ocra_utils import Recorder
 
 from .model import load_model
 
-__all__ = ["DemoSummary", "build_standing_controller", "main", "run_standing_demo"]
+__all__ = [
+    "STANDING_LEVELS",
+    "DemoSummary",
+    "build_standing_controller",
+    "main",
+    "run_standing_demo",
+]
 
 HAND_OFFSET = np.array([1.0, -1.0, 1.0]) / math.sqrt(3.0) * 0.10  # 10 cm forward-in-up
 
 
-def build_standing_controller(model, controller: type[WholeBodyController] = WocraController,
-                              **kwargs: object) -> WholeBodyController:
-    """The standing controller: feet, CoM, posture, torso, both hands (levels 0, 0, 2, 1, 1)."""
+#: Levels of the standing tasks for the hierarchical controllers (contacts are at 0).
+STANDING_LEVELS: dict[str, int] = {"com": 0, "torso": 1, "r_hand": 1, "l_hand": 1, "posture": 2}
+
+
+def build_standing_controller(
+    model,
+    controller: type[WholeBodyController] = WocraController,
+    *,
+    levels: Mapping[str, int] | None = STANDING_LEVELS,
+    mu: float = 0.3,
+    **kwargs: object,
+) -> WholeBodyController:
+    """The standing controller: both feet, CoM, posture, torso, both hands.
+
+    ``levels`` (task name -> level) are set after the tasks are added; ``None`` leaves every
+    task at level 0. ``mu``: the soles' friction coefficient. Other keyword arguments go to
+    the controller.
+    """
     ctrl = controller(model, **kwargs)  # type: ignore[arg-type]
     for sole in model.sole_frames:
-        ctrl.add_task(PlanarContact(sole, sole, model.sole_corners[sole], mu=0.3, level=0))
-    ctrl.add_task(CoMTask("com", kp=400.0, weight=100.0, level=0))
-    ctrl.add_task(FullPostureTask("posture", kp=10.0, weight=0.01, level=2))
-    ctrl.add_task(OrientationTask("torso", "chest", kp=20.0, weight=1.0, level=1))
-    ctrl.add_task(PositionTask("r_hand", "r_hand", kp=100.0, weight=100.0, level=1))
-    ctrl.add_task(PositionTask("l_hand", "l_hand", kp=100.0, weight=100.0, level=1))
+        ctrl.add_task(PlanarContact(sole, sole, model.sole_corners[sole], mu=mu))
+    ctrl.add_task(CoMTask("com", kp=400.0, weight=100.0))
+    ctrl.add_task(FullPostureTask("posture", kp=10.0, weight=0.01))
+    ctrl.add_task(OrientationTask("torso", "chest", kp=20.0, weight=1.0))
+    ctrl.add_task(PositionTask("r_hand", "r_hand", kp=100.0, weight=100.0))
+    ctrl.add_task(PositionTask("l_hand", "l_hand", kp=100.0, weight=100.0))
+    for name, level in (levels or {}).items():
+        ctrl.get_task(name).level = level
     return ctrl
 
 

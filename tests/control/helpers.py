@@ -4,27 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ocra_control import (
-    CoMTask,
-    FullPostureTask,
-    OrientationTask,
-    PlanarContact,
-    PositionTask,
-    WocraController,
-)
+from ocra_control import WocraController
+from ocra_icub.demo import build_standing_controller
 
 
 def icub_standing(model, *, mu: float = 0.3, controller=WocraController, **kwargs):
-    """The iCub standing problem: 2 feet x 4 corners, CoM, posture, torso, both hands."""
-    ctrl = controller(model, **kwargs)
-    for sole in model.sole_frames:
-        ctrl.add_task(PlanarContact(sole, sole, model.sole_corners[sole], mu=mu))
-    ctrl.add_task(CoMTask("com", kp=400.0, weight=100.0))
-    ctrl.add_task(FullPostureTask("posture", kp=10.0, weight=0.01))
-    ctrl.add_task(OrientationTask("torso", "chest", kp=20.0, weight=1.0))
-    ctrl.add_task(PositionTask("r_hand", "r_hand", kp=100.0, weight=100.0))
-    ctrl.add_task(PositionTask("l_hand", "l_hand", kp=100.0, weight=100.0))
-    return ctrl
+    """The iCub standing problem: 2 feet x 4 corners, CoM, posture, torso, both hands,
+    every task at level 0."""
+    return build_standing_controller(model, controller, levels=None, mu=mu, **kwargs)
 
 
 def perturb_targets(ctrl, model, rng: np.random.Generator) -> None:
