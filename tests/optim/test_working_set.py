@@ -14,8 +14,9 @@ BACKENDS = [s for s in ("daqp", "quadprog", "proxsuite") if s in available_solve
 TIGHT = {"proxsuite": {"eps_abs": 1e-12, "eps_rel": 0.0}}
 
 
-def _screened(name: str) -> WorkingSetSolver:
-    return WorkingSetSolver(get_solver(name, check_inputs=False, **TIGHT.get(name, {})))
+def _screened(name: str, predict: bool = True) -> WorkingSetSolver:
+    return WorkingSetSolver(get_solver(name, check_inputs=False, **TIGHT.get(name, {})),
+                            predict=predict)
 
 
 @pytest.mark.parametrize("name", BACKENDS)
@@ -31,7 +32,7 @@ def test_screened_solutions_are_those_of_the_whole_problem(name: str) -> None:
 
 
 def test_the_subset_settles_and_the_sub_problem_is_reused() -> None:
-    ws = _screened("daqp")
+    ws = _screened("daqp", predict=False)
     problem, x_star = known_qp(5, n=30, n_eq=6, n_in=40, n_active_in=(3, 3))
     ws.solve(problem)
     again = ws.solve(problem)  # same data: the rows of the last solution suffice
@@ -43,7 +44,7 @@ def test_the_subset_settles_and_the_sub_problem_is_reused() -> None:
 
 def test_a_full_solve_seeds_the_next_subset() -> None:
     """After the fallback to the whole problem, the next cycle starts from its active rows."""
-    ws = WorkingSetSolver(get_solver("daqp", check_inputs=False), max_rounds=1)
+    ws = WorkingSetSolver(get_solver("daqp", check_inputs=False), max_rounds=1, predict=False)
     problem, _ = known_qp(6, n=30, n_eq=6, n_in=40, n_active_in=(4, 4))
     ws.solve(problem)
     assert ws.rounds == 2  # one round on an empty subset, then the whole problem
@@ -102,7 +103,7 @@ def test_changed_agrees_with_same_data() -> None:
 
 def test_sub_problem_follows_new_source_arrays() -> None:
     """A new problem object (other arrays) gets a new sub-problem, not stale views."""
-    ws = _screened("daqp")
+    ws = _screened("daqp", predict=False)
     p1, _ = known_qp(11, n=30, n_eq=6, n_in=40, n_active_in=(3, 3))
     ws.solve(p1)
     ws.solve(p1)
@@ -129,3 +130,88 @@ def test_daqp_keeps_a_workspace_per_dimensions() -> None:
     np.testing.assert_allclose(solver.solve(large).x, x_large, atol=1e-8)
     solver.reset()
     assert not solver._spaces and not solver._is_warm(small)
+
+
+# ---------------------------------------------------------------- stage 0: predicted active set
+@pytest.mark.parametrize("bounds", ["both", "lb", "ub", "none"])
+def test_a_repeated_problem_is_answered_by_the_prediction(bounds: str) -> None:
+    ws = _screened("daqp")
+    problem, x_star = known_qp(20, n=30, n_eq=6, n_in=40, n_active_in=(3, 3), bounds=bounds)
+    first = ws.solve(problem)
+    assert first.ok and ws.stage == "subset"
+    again = ws.solve(problem)
+    assert again.ok and ws.stage == "predicted" and ws.rounds == 0
+    np.testing.assert_allclose(again.x, x_star, atol=1e-9)
+    assert again.primal_residual == pytest.approx(problem.primal_residual(again.x), abs=1e-12)
+    assert again.objective == pytest.approx(problem.objective(again.x), rel=1e-10)
+
+
+def test_a_wrong_prediction_is_never_accepted() -> None:
+    """The active set of one QP predicted for another of the same size: whatever the
+    prediction gets wrong (a missing row, an extra one, a wrong side), the answer is the
+    other QP's own solution."""
+    ws = _screened("daqp")
+    used = set()
+    for seed in range(30):
+        problem, x_star = known_qp(100 + seed, n=20, n_eq=4, n_in=24, n_active_in=(3, 2))
+        sol = ws.solve(problem)
+        assert sol.ok, sol.message
+        np.testing.assert_allclose(sol.x, x_star, atol=1e-7)
+        used.add(ws.stage)
+    assert "predicted" not in used  # each problem's active set differs from the last one's
+
+
+def test_a_multiplier_of_the_wrong_sign_rejects_the_prediction() -> None:
+    """min 0.5 |x - c|^2 s.t. x_0 <= 1: active for c_0 = 2; for c_0 = 0.5 holding x_0 = 1
+    would need a negative multiplier, so the prediction must be dropped."""
+    H = np.eye(2)
+    C = np.array([[1.0, 0.0]])
+    problem = QPProblem(H=H, g=np.array([-2.0, 0.0]), C=C, l=np.array([-np.inf]),
+                        u=np.array([1.0]))
+    ws = _screened("quadprog")
+    np.testing.assert_allclose(ws.solve(problem).x, [1.0, 0.0], atol=1e-12)
+    problem.g[0] = -0.5
+    sol = ws.solve(problem)
+    assert sol.ok and ws.stage == "subset"
+    np.testing.assert_allclose(sol.x, [0.5, 0.0], atol=1e-12)
+    sol = ws.solve(problem)  # now nothing is active, and that prediction holds
+    assert ws.stage == "predicted"
+    np.testing.assert_allclose(sol.x, [0.5, 0.0], atol=1e-12)
+
+
+def test_a_newly_violated_bound_rejects_the_prediction() -> None:
+    H = np.eye(3)
+    problem = QPProblem(H=H, g=np.array([-0.5, 0.0, 0.0]), lb=np.full(3, -1.0),
+                        ub=np.full(3, 1.0))
+    ws = _screened("daqp")
+    ws.solve(problem)
+    ws.solve(problem)
+    assert ws.stage == "predicted"
+    problem.g[1] = 3.0  # x_1 = -3 unconstrained: the lower bound becomes active
+    sol = ws.solve(problem)
+    assert sol.ok and ws.stage == "subset"
+    np.testing.assert_allclose(sol.x, [0.5, -1.0, 0.0], atol=1e-9)
+
+
+def test_a_semidefinite_hessian_goes_to_the_backend() -> None:
+    """No Cholesky of a singular H: the backend answers (proxsuite solves such QPs)."""
+    if "proxsuite" not in available_solvers():
+        pytest.skip("proxsuite is not installed")
+    H = np.diag([1.0, 0.0])
+    problem = QPProblem(H=H, g=np.array([-1.0, -1.0]), lb=np.full(2, -2.0), ub=np.full(2, 2.0))
+    ws = _screened("proxsuite")
+    for _ in range(2):
+        sol = ws.solve(problem)
+        assert sol.ok and ws.stage == "subset"
+        np.testing.assert_allclose(sol.x, [1.0, 2.0], atol=1e-6)
+
+
+def test_the_stage_counts_add_up() -> None:
+    ws = _screened("daqp")
+    problem, _ = known_qp(21, n=30, n_eq=6, n_in=40)
+    for _ in range(5):
+        ws.solve(problem)
+    assert ws.stages == {"predicted": 4, "subset": 1, "whole": 0}
+    ws.reset()
+    ws.solve(problem)
+    assert ws.stage == "subset"

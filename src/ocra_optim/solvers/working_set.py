@@ -1,27 +1,39 @@
-"""Inequality screening: solve with the rows that matter, verify the rest.
+"""Exploit the previous cycle: predict the active set, screen the inequality rows.
 
 Whole-body QPs carry many inequality rows (friction pyramids, joint-limit bounds mapped
-through the dynamics) of which only a handful are active at the solution. A dense backend
-still pays for every row (DAQP and quadprog factor each one against ``H``). This wrapper
-solves the QP with a *working subset* of the rows ``l <= C x <= u``:
+through the dynamics) of which only a handful are active at the solution, and from one
+control cycle to the next the active set rarely changes. This wrapper solves a QP in up to
+three stages, each exact:
 
-1. the subset is the rows active or nearly active at the previous solution (their slack
-   is below ``margin`` in the row's units), plus the rows of the last verification;
-2. after the backend solves the smaller QP, every row is checked at ``x``; if an omitted row
-   is violated (beyond ``tol``) it joins the subset and the QP is solved again.
+0. **Predicted active set** (``predict=True``). The rows and bounds active at the previous
+   solution (slack below ``active_tol``) are held as equalities and the equality-constrained
+   QP is solved directly, without the backend (one Cholesky of ``H``, see
+   :func:`~ocra_optim.solvers.kkt.solve_on_active_set`). The answer is accepted only if it
+   satisfies the KKT conditions of the whole problem: every other row and bound holds (to
+   ``tol``), the equalities hold (to ``tol``), and the multiplier of every predicted row
+   has the sign of an active inequality (up to ``dual_tol``); stationarity holds by
+   construction. For a convex QP these conditions characterise the minimiser, so an
+   accepted prediction *is* the solution.
+1. **Working subset.** Otherwise the backend solves the QP with a subset of the rows
+   ``l <= C x <= u``: the rows nearly active at the previous solution (slack below
+   ``margin``, in the row's units) plus the rows of the last verification. Every row is then
+   checked at ``x``; a violated one (beyond ``tol``) joins the subset and the QP is solved
+   again. The minimiser of a convex QP over a subset of its constraints that satisfies the
+   others is the minimiser of the whole QP.
+2. **Whole problem.** After ``max_rounds`` rounds the backend solves the whole problem.
 
-The result is exact: the minimiser of a convex QP over a subset of its constraints, if it
-satisfies the other constraints, is the minimiser of the whole QP. Equalities and bounds are
-always passed as they are. After ``max_rounds`` rounds the full problem is solved (and its
-nearly active rows seed the next subset).
+Equalities and bounds always go to the backend as they are. The checks of stages 0 and 1
+are one compiled pass over the data (:func:`~ocra_optim.solvers.kkt.check_solution`); the
+sub-problem object of stage 1 is reused while the subset's size and the source problem's
+arrays stay the same, so a backend keeps its workspace and warm start across cycles.
 
-Per cycle the subset is a few index operations on preallocated buffers: the sub-problem
-object is reused while the subset's size and the source problem's arrays stay the same, so a
-backend keeps its workspace and warm start across cycles.
+After each solve :attr:`WorkingSetSolver.stage` says which stage answered and
+:attr:`WorkingSetSolver.stages` counts them (``"predicted"``, ``"subset"``, ``"whole"``).
 """
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import numpy as np
@@ -29,25 +41,52 @@ import numpy as np
 from ..problem import QPProblem
 from ..solution import QPSolution, SolveStatus
 from .base import QPSolver
+from .kkt import OK, check_solution, solve_on_active_set
 
 __all__ = ["WorkingSetSolver"]
 
 _NO_ROWS = np.zeros(0, dtype=np.intp)
+_NONE = np.zeros(0)  # "no such bounds" for the kernels
+
+
+class _Activity:
+    """Output buffers of one check: slacks, active rows and bounds with their sides."""
+
+    __slots__ = ("bound_side", "bounds", "n_act", "n_bact", "n_near", "near", "row_side",
+                 "rows", "slack")
+
+    def __init__(self, n: int, m: int) -> None:
+        self.slack = np.zeros(m)
+        self.rows = np.zeros(m, dtype=np.intp)
+        self.row_side = np.zeros(m)
+        self.bounds = np.zeros(n, dtype=np.intp)
+        self.bound_side = np.zeros(n)
+        self.near = np.zeros(m, dtype=np.intp)
+        self.n_act = self.n_bact = self.n_near = 0
+
+    def outputs(self) -> tuple[np.ndarray, ...]:
+        return (self.slack, self.rows, self.row_side, self.bounds, self.bound_side, self.near)
 
 
 class WorkingSetSolver:
-    """Wrap a :class:`QPSolver` so that it only sees the inequality rows that matter.
+    """Wrap a :class:`QPSolver`: predict the active set, show the backend only the rows
+    that matter (see the module documentation).
 
     Args:
         inner: the backend adapter.
-        tol: violation accepted on an omitted row at the solution.
+        tol: violation accepted on a row, bound or equality that a solve did not enforce.
         margin: rows whose slack at the last solution is below ``margin`` (absolute, in the
             row's units) stay in the working subset.
-        max_rounds: verification rounds before falling back to the full problem.
+        max_rounds: verification rounds before falling back to the whole problem.
+        predict: try the predicted active set first (stage 0).
+        active_tol: a row or bound whose slack is below this is active (predicted for the
+            next solve).
+        dual_tol: a predicted multiplier may have the wrong sign by this much.
     """
 
     def __init__(
-        self, inner: QPSolver, *, tol: float = 1e-9, margin: float = 1e-3, max_rounds: int = 3
+        self, inner: QPSolver, *, tol: float = 1e-9, margin: float = 1e-3, max_rounds: int = 3,
+        predict: bool = True, active_tol: float = 1e-8, dual_tol: float = 1e-9,
     ) -> None:
         self.inner = inner
         inner.compute_residual = False  # computed here, once, over the whole problem
@@ -55,25 +94,169 @@ class WorkingSetSolver:
         self.tol = float(tol)
         self.margin = float(margin)
         self.max_rounds = int(max_rounds)
+        self.predict = bool(predict)
+        self.active_tol = float(active_tol)
+        self.dual_tol = float(dual_tol)
         self._rows: np.ndarray | None = None  # sorted indices of the kept rows of C
         self._m = -1  # number of rows of C the indices refer to
         self._sub: QPProblem | None = None
         self._source: tuple[Any, ...] = ()
-        self._cx = np.zeros(0)
-        self._slack = np.zeros(0)
-        self.rounds = 0  # solves made by the last call
+        # two activity buffers: the last solution's (the prediction) and the next one's
+        self._size = (-1, -1)
+        self._last: _Activity | None = None
+        self._next: _Activity | None = None
+        self._L = np.zeros((0, 0))
+        self._predictable = False  # the last activity is a prediction for this structure
+        self._key: tuple[int, int, int, bool] = (-1, -1, -1, False)
+        self.rounds = 0  # backend solves made by the last call
         self.rows_used = 0  # rows of C in the last successful solve
+        self.stage = ""
+        self.stages = {"predicted": 0, "subset": 0, "whole": 0}
 
     def reset(self) -> None:
-        """Forget the working subset and the backend's warm start."""
+        """Forget the working subset, the predicted active set and the backend's warm start."""
         self._rows = None
         self._sub = None
         self._source = ()
+        self._predictable = False
         self.inner.reset()
 
     def __getattr__(self, name: str) -> Any:  # options of the backend (eps_abs, ...)
         return getattr(self.inner, name)
 
+    # ------------------------------------------------------------------ the solve
+    def solve(self, problem: QPProblem) -> QPSolution:
+        """Solve ``problem`` exactly, with as little work as the last solution allows."""
+        p = problem
+        n, m = p.n, p.n_in
+        if self._size != (n, m):
+            self._size = (n, m)
+            self._last, self._next = _Activity(n, m), _Activity(n, m)
+            self._L = np.zeros((n, n))
+            self._predictable = False
+        key = (n, p.n_eq, m, p.lb is not None or p.ub is not None)
+        if self._key != key:
+            self._key = key
+            self._predictable = False
+        if self.predict and self._predictable:
+            sol = self._predicted(p)
+            if sol is not None:
+                return sol
+        return self._screened(p)
+
+    def _check(self, p: QPProblem, x: np.ndarray) -> tuple[float, float, float]:
+        """Check ``x`` into the next activity buffer; ``(row slack, bound slack, residual)``."""
+        act = self._next
+        assert act is not None
+        lb = p.lb if p.lb is not None else _NONE
+        ub = p.ub if p.ub is not None else _NONE
+        worst, worst_b, residual, act.n_act, act.n_bact, act.n_near = check_solution(
+            p.C, p.l, p.u, lb, ub, p.A, p.b, x, self.active_tol, self.margin, *act.outputs()
+        )
+        return worst, worst_b, residual
+
+    def _adopt(self) -> None:
+        """The checked activity becomes the prediction (and seeds the working subset)."""
+        self._last, self._next = self._next, self._last
+        act = self._last
+        assert act is not None
+        self._rows = act.near[: act.n_near].copy()
+        self._predictable = True
+
+    # ------------------------------------------------------------------ stage 0
+    def _predicted(self, p: QPProblem) -> QPSolution | None:
+        """The minimiser on the predicted active set, or None if it is not the optimum."""
+        t0 = time.perf_counter()
+        last, act = self._last, self._next
+        assert last is not None and act is not None
+        x = np.empty(p.n)
+        code, residual, objective, act.n_act, act.n_bact, act.n_near = solve_on_active_set(
+            p.H, p.g, p.A, p.b, p.C, p.l, p.u,
+            p.lb if p.lb is not None else _NONE, p.ub if p.ub is not None else _NONE,
+            last.rows[: last.n_act], last.row_side[: last.n_act],
+            last.bounds[: last.n_bact], last.bound_side[: last.n_bact],
+            self.tol, self.dual_tol, self.active_tol, self.margin, self._L, x,
+            *act.outputs(),
+        )
+        if code != OK:
+            return None
+        self.rows_used = last.n_act
+        self._adopt()
+        self.rounds = 0
+        self.stage = "predicted"
+        self.stages["predicted"] += 1
+        return QPSolution(x, SolveStatus.SOLVED, 0, residual, time.perf_counter() - t0,
+                          objective)
+
+    # ------------------------------------------------------------------ stages 1 and 2
+    def _screened(self, p: QPProblem) -> QPSolution:
+        """The backend on a working subset of the rows, then on all of them."""
+        m = p.n_in
+        inner = self.inner
+        if m == 0:
+            self.rounds = 1
+            self.rows_used = 0
+            return self._finish(p, inner.solve(p), "subset")
+        rows = self._rows
+        if rows is None or self._m != m:
+            rows = _NO_ROWS
+        self._m = m
+        elapsed = 0.0
+        iterations = 0
+        for rounds in range(1, self.max_rounds + 1):
+            sol = inner.solve(p if rows.shape[0] == m else self._subproblem(p, rows))
+            elapsed += sol.solve_time
+            iterations += max(sol.iterations, 0)
+            if not sol.ok:
+                break
+            check = self._check(p, sol.x)
+            worst = check[0]
+            if not worst >= -self.tol:  # some row violated (or NaN data: _finish says so)
+                assert self._next is not None
+                slack = self._next.slack
+                new = (slack < -self.tol).nonzero()[0]
+                if new.shape[0]:
+                    new = new[~np.isin(new, rows, assume_unique=True)]
+                if new.shape[0]:
+                    rows = np.union1d(rows, new)
+                    continue
+            self.rounds = rounds
+            self.rows_used = rows.shape[0]
+            sol.solve_time = elapsed
+            sol.iterations = iterations
+            return self._finish(p, sol, "subset", check)
+        # the subset did not settle (or a sub-solve failed): solve the whole problem
+        sol = inner.solve(p)
+        self.rounds = self.max_rounds + 1
+        self.rows_used = m
+        sol.solve_time += elapsed
+        return self._finish(p, sol, "whole")
+
+    def _finish(self, p: QPProblem, sol: QPSolution, stage: str,
+                check: tuple[float, float, float] | None = None) -> QPSolution:
+        """Residual over the whole problem (``check``: that of :meth:`_check` at ``sol.x``
+        if already made); NaN data (a skipped NaN row) fails the solve. A good solution's
+        active set becomes the next prediction."""
+        self.stage = stage
+        self.stages[stage] += 1
+        if not sol.ok:
+            self._rows = None
+            self._predictable = False
+            return sol
+        worst, worst_b, residual = check if check is not None else self._check(p, sol.x)
+        residual = max(residual, -worst, -worst_b, 0.0)
+        if residual != residual or worst != worst or worst_b != worst_b:
+            sol.status = SolveStatus.FAILED
+            sol.message = f"{self.name}: NaN in the problem data"
+            sol.x = np.full(p.n, np.nan)
+            self._rows = None
+            self._predictable = False
+            return sol
+        sol.primal_residual = residual
+        self._adopt()
+        return sol
+
+    # ------------------------------------------------------------------ helpers
     def _subproblem(self, p: QPProblem, rows: np.ndarray) -> QPProblem:
         """``p`` restricted to the rows ``rows`` of ``C``, in a reused problem object."""
         k = rows.shape[0]
@@ -94,81 +277,3 @@ class WorkingSetSolver:
             p.l.take(rows, out=sub.l, mode="clip")
             p.u.take(rows, out=sub.u, mode="clip")
         return sub
-
-    def _slack_of(self, p: QPProblem, x: np.ndarray) -> np.ndarray:
-        """Per row of ``C``, the distance to the nearer side (negative when violated)."""
-        m = p.C.shape[0]
-        if self._cx.shape[0] != m:
-            self._cx = np.zeros(m)
-            self._slack = np.zeros(m)
-        cx, slack = self._cx, self._slack
-        p.C.dot(x, out=cx)
-        np.subtract(cx, p.l, out=slack)
-        np.subtract(p.u, cx, out=cx)
-        np.minimum(slack, cx, out=slack)
-        return slack
-
-    def solve(self, problem: QPProblem) -> QPSolution:
-        """Solve ``problem`` exactly, with as few of its inequality rows as it needs."""
-        p = problem
-        m = p.n_in
-        if m == 0:
-            self.rounds = 1
-            self.rows_used = 0
-            return self._checked(p, self.inner.solve(p), 0.0)
-        rows = self._rows
-        if rows is None or self._m != m:
-            rows = _NO_ROWS
-        self._m = m
-        inner = self.inner
-        tol = -self.tol
-        elapsed = 0.0
-        iterations = 0
-        for rounds in range(1, self.max_rounds + 1):
-            sol = inner.solve(p if rows.shape[0] == m else self._subproblem(p, rows))
-            elapsed += sol.solve_time
-            iterations += max(sol.iterations, 0)
-            if not sol.ok:
-                break
-            slack = self._slack_of(p, sol.x)
-            worst = slack.item(slack.argmin())  # argmin: faster than min, NaN first too
-            if not worst >= tol:  # some row violated (or NaN data: _checked says so)
-                new = (slack < tol).nonzero()[0]
-                if new.shape[0]:
-                    new = new[~np.isin(new, rows, assume_unique=True)]
-                if new.shape[0]:
-                    rows = np.union1d(rows, new)
-                    continue
-            self._rows = (slack < self.margin).nonzero()[0]
-            self.rounds = rounds
-            self.rows_used = rows.shape[0]
-            sol.solve_time = elapsed
-            sol.iterations = iterations
-            return self._checked(p, sol, worst)
-        # the subset did not settle (or a sub-solve failed): solve the whole problem
-        sol = inner.solve(p)
-        self.rounds = self.max_rounds + 1
-        self.rows_used = m
-        sol.solve_time += elapsed
-        if not sol.ok:
-            self._rows = None
-            return sol
-        slack = self._slack_of(p, sol.x)
-        self._rows = (slack < self.margin).nonzero()[0]  # seeds the next cycle's subset
-        return self._checked(p, sol, slack.item(slack.argmin()))
-
-    def _checked(self, p: QPProblem, sol: QPSolution, worst_slack: float) -> QPSolution:
-        """Residual over the whole problem (``worst_slack``: the smallest slack of ``C``'s
-        rows); NaN data (a skipped NaN row) fails the solve."""
-        if sol.ok:
-            residual = p.residual_without_inequalities(sol.x)
-            if worst_slack != worst_slack:
-                residual = worst_slack
-            elif -worst_slack > residual:
-                residual = -worst_slack
-            if residual != residual:
-                sol.status = SolveStatus.FAILED
-                sol.message = f"{self.name}: NaN in the problem data"
-                sol.x = np.full(p.n, np.nan)
-            sol.primal_residual = residual
-        return sol

@@ -1,0 +1,266 @@
+"""Compiled kernels (numba) for the KKT conditions of the dense QP.
+
+The problem is that of :class:`~ocra_optim.QPProblem`::
+
+    min 0.5 x^T H x + g^T x   s.t.   A x = b,   l <= C x <= u,   lb <= x <= ub
+
+:func:`check_solution` evaluates, in one pass over the data, everything a caller needs to
+accept a candidate ``x`` and to predict the next active set: the smallest slack of the rows
+of ``C`` and of the bounds (negative when violated), the largest equality residual, and the
+indices and sides of the active rows and bounds.
+
+:func:`solve_on_active_set` solves the QP with a given active set held as equalities
+(``G x = e``: the rows of ``A``, the predicted rows of ``C`` at their predicted side, the
+predicted bounds) by the range-space method::
+
+    H = L L^T                                 (Cholesky)
+    Y = L^-1 G^T,   w = -L^-1 g
+    (Y^T Y) lambda = Y^T w - e                (k x k, positive definite: Cholesky again)
+    x = L^-T (w - Y lambda)
+
+so that ``H x + g + G^T lambda = 0`` and ``G x = e``. It then checks the other KKT
+conditions of the whole problem: the multiplier of every predicted row has the sign of an
+active inequality (``lambda >= 0`` at an upper side, ``<= 0`` at a lower side, up to
+``dual_tol``), and every other row and bound holds (to ``tol``). For a convex QP these
+conditions characterise the minimiser.
+
+The kernels are plain loops compiled by numba on first use (cached on disk); they allocate
+nothing per call but the small ``k x n`` work arrays. ``fastmath`` is limited to
+reassociation and contraction, so NaN and infinities propagate as in IEEE arithmetic: a NaN
+anywhere in the data makes a check fail.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["OK", "check_solution", "solve_on_active_set"]
+
+_FAST = {"reassoc", "contract"}
+
+#: Return codes of :func:`solve_on_active_set`.
+OK = 0
+TOO_MANY_ROWS = 1  # more active rows than unknowns: cannot be independent
+INFINITE_SIDE = 2  # a predicted row or bound has an infinite (or NaN) side now
+NOT_POSITIVE_DEFINITE = 3  # H is not (numerically) positive definite
+DEPENDENT_ROWS = 4  # the active rows are linearly dependent (G H^-1 G^T singular)
+WRONG_SIGN = 5  # a multiplier of a predicted row has the sign of an inactive one
+VIOLATED = 6  # another row, a bound or an equality does not hold at x
+
+
+@njit(cache=True, fastmath=_FAST)
+def check_solution(
+    C: np.ndarray, l: np.ndarray, u: np.ndarray,
+    lb: np.ndarray, ub: np.ndarray, A: np.ndarray, b: np.ndarray, x: np.ndarray,
+    active_tol: float, margin: float,
+    slack: np.ndarray, act_rows: np.ndarray, act_side: np.ndarray,
+    act_bounds: np.ndarray, bound_side: np.ndarray, near_rows: np.ndarray,
+) -> tuple[float, float, float, int, int, int]:
+    """Slacks, residuals and the active set of ``x``.
+
+    ``lb`` and ``ub`` have size ``n`` or 0 (no such bounds). Writes the slack of every row of
+    ``C`` into ``slack``; the rows with slack below ``active_tol`` into ``act_rows`` with
+    their side in ``act_side`` (+1 upper, -1 lower, 0 when ``l = u``); the same for the
+    bounds into ``act_bounds``/``bound_side``; and the rows with slack below ``margin`` into
+    ``near_rows``.
+
+    Returns ``(worst row slack, worst bound slack, largest |A x - b|, number of active rows,
+    number of active bounds, number of near rows)``; the slacks are ``inf`` when there is
+    nothing to check, and NaN propagates.
+    """
+    m, n = C.shape
+    worst = math.inf
+    n_act = 0
+    n_near = 0
+    for i in range(m):
+        s = 0.0
+        for j in range(n):
+            s += C[i, j] * x[j]
+        lo = s - l[i]
+        hi = u[i] - s
+        upper = hi < lo
+        v = hi if upper else lo
+        if v != v:  # NaN data
+            worst = v
+        slack[i] = v
+        if v < worst:
+            worst = v
+        if v < margin:
+            near_rows[n_near] = i
+            n_near += 1
+        if v < active_tol:
+            act_rows[n_act] = i
+            act_side[n_act] = 0.0 if l[i] == u[i] else (1.0 if upper else -1.0)
+            n_act += 1
+    worst_b = math.inf
+    n_bact = 0
+    has_lb = lb.shape[0] > 0
+    has_ub = ub.shape[0] > 0
+    if has_lb or has_ub:
+        for j in range(x.shape[0]):
+            lo = x[j] - lb[j] if has_lb else math.inf
+            hi = ub[j] - x[j] if has_ub else math.inf
+            upper = hi < lo
+            v = hi if upper else lo
+            if v != v or v < worst_b:
+                worst_b = v
+            if v < active_tol:
+                act_bounds[n_bact] = j
+                both = has_lb and has_ub and lb[j] == ub[j]
+                bound_side[n_bact] = 0.0 if both else (1.0 if upper else -1.0)
+                n_bact += 1
+    residual = 0.0
+    for i in range(A.shape[0]):
+        s = -b[i]
+        for j in range(A.shape[1]):
+            s += A[i, j] * x[j]
+        r = abs(s)
+        if r != r or r > residual:
+            residual = r
+    return worst, worst_b, residual, n_act, n_bact, n_near
+
+
+@njit(cache=True, fastmath=_FAST)
+def _cholesky(H: np.ndarray, L: np.ndarray) -> bool:
+    """``H = L L^T`` into the lower triangle of ``L``; False if ``H`` is not positive definite."""
+    n = H.shape[0]
+    for j in range(n):
+        s = H[j, j]
+        for p in range(j):
+            s -= L[j, p] * L[j, p]
+        if not s > 0.0:  # also NaN
+            return False
+        d = math.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            t = H[i, j]
+            for p in range(j):
+                t -= L[i, p] * L[j, p]
+            L[i, j] = t / d
+    return True
+
+
+@njit(cache=True, fastmath=_FAST)
+def _forward(L: np.ndarray, y: np.ndarray) -> None:
+    """``y <- L^-1 y`` (``L`` lower triangular)."""
+    n = y.shape[0]
+    for i in range(n):
+        s = y[i]
+        for p in range(i):
+            s -= L[i, p] * y[p]
+        y[i] = s / L[i, i]
+
+
+@njit(cache=True, fastmath=_FAST)
+def _backward(L: np.ndarray, z: np.ndarray) -> None:
+    """``z <- L^-T z`` (``L`` lower triangular), row-oriented on ``L``."""
+    n = z.shape[0]
+    for i in range(n - 1, -1, -1):
+        xi = z[i] / L[i, i]
+        z[i] = xi
+        for p in range(i):
+            z[p] -= L[i, p] * xi
+
+
+@njit(cache=True, fastmath=_FAST)
+def solve_on_active_set(
+    H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray,
+    C: np.ndarray, l: np.ndarray, u: np.ndarray,
+    lb: np.ndarray, ub: np.ndarray,
+    rows: np.ndarray, row_side: np.ndarray, bounds: np.ndarray, bound_side: np.ndarray,
+    tol: float, dual_tol: float, active_tol: float, margin: float,
+    L: np.ndarray, x: np.ndarray,
+    slack: np.ndarray, act_rows: np.ndarray, act_side: np.ndarray,
+    act_bounds: np.ndarray, act_bound_side: np.ndarray, near_rows: np.ndarray,
+) -> tuple[int, float, float, int, int, int]:
+    """Solve with ``rows`` of ``C`` and ``bounds`` of ``x`` active (see the module notes).
+
+    ``L`` is an ``(n, n)`` work array; the solution goes into ``x``; the other outputs are
+    those of :func:`check_solution` at ``x`` (the active set for the next prediction).
+
+    Returns ``(code, residual, objective, active rows, active bounds, near rows)``: ``code``
+    is :data:`OK` when ``x`` is the minimiser of the whole problem, otherwise why not.
+    """
+    n = H.shape[0]
+    n_eq = A.shape[0]
+    k_in = rows.shape[0]
+    k_b = bounds.shape[0]
+    k = n_eq + k_in + k_b
+    if k > n:
+        return TOO_MANY_ROWS, 0.0, 0.0, 0, 0, 0
+    # the active constraints G x = e, G's rows in Yt
+    Yt = np.zeros((k, n))
+    e = np.empty(k)
+    for r in range(n_eq):
+        Yt[r, :] = A[r, :]
+        e[r] = b[r]
+    for r in range(k_in):
+        i = rows[r]
+        Yt[n_eq + r, :] = C[i, :]
+        e[n_eq + r] = l[i] if row_side[r] < 0.0 else u[i]
+    for r in range(k_b):
+        j = bounds[r]
+        Yt[n_eq + k_in + r, j] = 1.0
+        e[n_eq + k_in + r] = lb[j] if bound_side[r] < 0.0 else ub[j]
+    for r in range(n_eq, k):
+        if not abs(e[r]) < math.inf:
+            return INFINITE_SIDE, 0.0, 0.0, 0, 0, 0
+    if not _cholesky(H, L):
+        return NOT_POSITIVE_DEFINITE, 0.0, 0.0, 0, 0, 0
+    w = np.empty(n)
+    for i in range(n):
+        w[i] = -g[i]
+    _forward(L, w)
+    for r in range(k):
+        _forward(L, Yt[r])
+    # S lambda = Y^T w - e with S = Y^T Y (lower triangle, then its Cholesky in place)
+    S = np.zeros((k, k))
+    lam = np.empty(k)
+    for r in range(k):
+        s = -e[r]
+        for p in range(n):
+            s += Yt[r, p] * w[p]
+        lam[r] = s
+        for c in range(r + 1):
+            t = 0.0
+            for p in range(n):
+                t += Yt[r, p] * Yt[c, p]
+            S[r, c] = t
+    if not _cholesky(S, S):
+        return DEPENDENT_ROWS, 0.0, 0.0, 0, 0, 0
+    _forward(S, lam)
+    _backward(S, lam)
+    for r in range(n_eq, n_eq + k_in):
+        if row_side[r - n_eq] * lam[r] < -dual_tol:
+            return WRONG_SIGN, 0.0, 0.0, 0, 0, 0
+    for r in range(n_eq + k_in, k):
+        if bound_side[r - n_eq - k_in] * lam[r] < -dual_tol:
+            return WRONG_SIGN, 0.0, 0.0, 0, 0, 0
+    # x = L^-T (w - Y lambda)
+    for i in range(n):
+        x[i] = w[i]
+    for r in range(k):
+        lr = lam[r]
+        for p in range(n):
+            x[p] -= Yt[r, p] * lr
+    _backward(L, x)
+    worst, worst_b, residual, n_act, n_bact, n_near = check_solution(
+        C, l, u, lb, ub, A, b, x, active_tol, margin,
+        slack, act_rows, act_side, act_bounds, act_bound_side, near_rows,
+    )
+    if not (worst >= -tol and worst_b >= -tol and residual <= tol):
+        return VIOLATED, 0.0, 0.0, 0, 0, 0
+    # 0.5 x^T H x + g^T x, with H x = -(g + G^T lambda) and G x = e
+    objective = 0.0
+    for i in range(n):
+        objective += g[i] * x[i]
+    for r in range(k):
+        objective -= e[r] * lam[r]
+    objective *= 0.5
+    if not abs(objective) < math.inf:
+        return VIOLATED, 0.0, 0.0, 0, 0, 0
+    residual = max(residual, -worst, -worst_b, 0.0)
+    return OK, residual, objective, n_act, n_bact, n_near
