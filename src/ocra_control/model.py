@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
+from numba import njit
 
 from ocra_utils import (
     InvalidValueError,
@@ -338,12 +339,17 @@ class RobotModel:
         wrong shape, NaN or a non-unit base quaternion; the previous state is then kept.
         """
         t0 = time.perf_counter()
-        q, v, nrm = self._checked_state(q, v)
+        if not (
+            type(q) is np.ndarray and type(v) is np.ndarray and q.dtype == np.float64
+            and v.dtype == np.float64 and q.shape == self.q.shape and v.shape == self.v.shape
+            and _store_state(q, v, self.q, self.v, self.floating_base)
+        ):  # the slow path says what is wrong, or converts
+            q, v, nrm = self._checked_state(q, v)
+            self.q[...] = q
+            self.v[...] = v
+            if nrm != 1.0:
+                self.q[3:7] /= nrm
         model, data = self.model, self.data
-        self.q[...] = q
-        self.v[...] = v
-        if nrm != 1.0:
-            self.q[3:7] /= nrm
         q, v = self.q, self.v
         # one pass: FK (positions, velocities and, at dv = 0, the bias accelerations that
         # give the drifts Jdot v), crba, nle, joint Jacobians, com, vcom, Jcom
@@ -461,3 +467,31 @@ class RobotModel:
     def __repr__(self) -> str:
         base = "floating" if self.floating_base else "fixed"
         return f"RobotModel({self.name!r}, {base} base, nq={self.nq}, nv={self.nv}, na={self.na})"
+
+
+@njit(cache=True)
+def _store_state(
+    q: np.ndarray, v: np.ndarray, q_out: np.ndarray, v_out: np.ndarray, floating_base: bool
+) -> bool:
+    """Copy a valid state into ``q_out``, ``v_out`` (base quaternion normalised) and return
+    True; return False and write nothing when a value is not finite or the quaternion's
+    norm is not within 10 % of 1 (the caller's slow path then says what is wrong)."""
+    for i in range(q.shape[0]):
+        if not abs(q[i]) < math.inf:
+            return False
+    for i in range(v.shape[0]):
+        if not abs(v[i]) < math.inf:
+            return False
+    nrm = 1.0
+    if floating_base:
+        nrm = math.sqrt(q[3] * q[3] + q[4] * q[4] + q[5] * q[5] + q[6] * q[6])
+        if not 0.9 < nrm < 1.1:
+            return False
+    for i in range(q.shape[0]):
+        q_out[i] = q[i]
+    for i in range(v.shape[0]):
+        v_out[i] = v[i]
+    if nrm != 1.0:
+        for i in range(3, 7):
+            q_out[i] = q[i] / nrm
+    return True

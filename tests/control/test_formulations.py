@@ -185,3 +185,35 @@ def test_acceleration_bounds_match_their_definition():
         np.testing.assert_allclose(hi, np.where(bad, b, np.minimum(phi, b)), rtol=1e-12)
         assert np.all(lo <= hi)
     assert contradictions > 0
+
+
+def test_a_joint_without_position_coordinate_has_only_velocity_bounds():
+    from ocra_control.constraints.limits import (
+        AccelerationBounds,
+        JointLimits,
+        JointVelocityLimits,
+    )
+
+    q = np.array([0.0, np.nan])  # the second joint has nq != 1 (a continuous joint)
+    v = np.array([0.5, 0.5])
+    bounds = AccelerationBounds(2)
+    lo, hi = bounds.evaluate(JointLimits(horizon=0.1), JointVelocityLimits(), q, v,
+                             -np.ones(2), np.ones(2), np.full(2, 2.0), 1e-3)
+    assert np.isfinite(lo).all() and np.isfinite(hi).all()
+    assert (lo[1], hi[1]) == (pytest.approx(-2500.0), pytest.approx(1500.0))
+    lo, hi = bounds.evaluate(JointLimits(horizon=0.1), JointVelocityLimits(enabled=False), q,
+                             v, -np.ones(2), np.ones(2), np.full(2, 2.0), 1e-3)
+    assert lo[1] == -np.inf and hi[1] == np.inf and np.isfinite(lo[0])
+
+
+def test_clip_torques_rounds_at_the_limits_and_reports_real_excess():
+    from ocra_control.constraints.limits import clip_torques
+
+    tau_max = np.array([10.0, 20.0, np.inf])
+    accept = tau_max + 1e-6 * np.maximum(1.0, tau_max)
+    out = np.empty(3)
+    assert clip_torques(np.array([10.0 + 1e-6, -20.0 - 1e-5, 1e9]), tau_max, accept,
+                        out) == -np.inf
+    np.testing.assert_array_equal(out, [10.0, -20.0, 1e9])
+    assert clip_torques(np.array([1.0, 23.5, 0.0]), tau_max, accept, out) == pytest.approx(3.5)
+    assert clip_torques(np.array([np.nan, 0.0, 0.0]), tau_max, accept, out) == np.inf

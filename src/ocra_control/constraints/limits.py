@@ -30,10 +30,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ocra_utils import InvalidValueError
 
-__all__ = ["JointLimits", "JointVelocityLimits", "TorqueLimits"]
+__all__ = ["JointLimits", "JointVelocityLimits", "TorqueLimits", "clip_torques"]
 
 
 @dataclass
@@ -45,6 +46,31 @@ class TorqueLimits:
     def bounds(self, tau_max: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper torque bounds [Nm]."""
         return -tau_max, tau_max
+
+
+@njit(cache=True)
+def clip_torques(tau: np.ndarray, tau_max: np.ndarray, accept: np.ndarray,
+                 out: np.ndarray) -> float:
+    """Clip ``tau`` to ``[-tau_max, tau_max]`` into ``out`` (rounding at the limits).
+
+    Returns ``-inf`` when every ``|tau_i| <= accept_i``; otherwise the largest excess
+    ``|tau_i| - tau_max_i`` [Nm], and ``out`` is not to be used (a QP solution that far out
+    is a failure, not rounding). NaN counts as out of range.
+    """
+    for i in range(tau.shape[0]):
+        t = tau[i]
+        if not abs(t) <= accept[i]:
+            worst = -math.inf
+            for j in range(tau.shape[0]):
+                over = abs(tau[j]) - tau_max[j]
+                if over != over:
+                    return math.inf
+                if over > worst:
+                    worst = over
+            return worst
+        m = tau_max[i]
+        out[i] = m if t > m else (-m if t < -m else t)
+    return -math.inf
 
 
 @dataclass
@@ -70,15 +96,15 @@ class JointVelocityLimits:
 class AccelerationBounds:
     """Bounds on the actuated accelerations from the enabled position and velocity limits.
 
-    Evaluated every cycle into preallocated arrays (a dozen vector operations). Where the
-    two limits contradict each other the velocity bound wins (see the module docstring).
+    Evaluated every cycle into preallocated arrays by one compiled loop. Where the two
+    limits contradict each other the velocity bound wins (see the module docstring). A
+    joint without a position coordinate (``q`` NaN, see
+    :meth:`~ocra_control.RobotModel.joint_positions`) has no position bound.
     """
 
     def __init__(self, na: int) -> None:
         self.lower = np.zeros(na)
         self.upper = np.zeros(na)
-        self._a = np.zeros(na)
-        self._b = np.zeros(na)
 
     def evaluate(
         self,
@@ -94,34 +120,40 @@ class AccelerationBounds:
         """``(lower, upper)`` [rad/s^2], or ``None`` when both limits are off."""
         if not (position.enabled or velocity.enabled):
             return None
-        lo, hi, a, b = self.lower, self.upper, self._a, self._b
-        if position.enabled:
-            h = position.horizon
-            k = 2.0 / (h * h)
-            np.multiply(v, h, out=a)  # a = q + v h, the position reached at constant speed
-            a += q
-            np.subtract(q_min, a, out=lo)
-            lo *= k
-            np.subtract(q_max, a, out=hi)
-            hi *= k
+        hv = dt
         if velocity.enabled:
             hv = velocity.horizon if velocity.horizon is not None else dt
             if not (math.isfinite(hv) and hv > 0):
                 raise InvalidValueError(f"velocity limit horizon: expected > 0 [s], got {hv}")
-            np.add(v, v_max, out=a)  # lower: (-v_max - v) / hv
-            a *= -1.0 / hv
-            np.subtract(v_max, v, out=b)  # upper: (v_max - v) / hv
-            b *= 1.0 / hv
-            if not position.enabled:
-                lo[...] = a
-                hi[...] = b
-                return lo, hi
-            np.maximum(lo, a, out=lo)
-            np.minimum(hi, b, out=hi)
-            # the two contradict each other (a > hi or b < lo before the merge) exactly where
-            # the merged range is empty; there the velocity bound wins
-            bad = lo > hi
-            if np.count_nonzero(bad):
-                lo[bad] = a[bad]
-                hi[bad] = b[bad]
-        return lo, hi
+        _acceleration_bounds(q, v, q_min, q_max, v_max, position.horizon, hv,
+                             position.enabled, velocity.enabled, self.lower, self.upper)
+        return self.lower, self.upper
+
+
+@njit(cache=True)
+def _acceleration_bounds(
+    q: np.ndarray, v: np.ndarray, q_min: np.ndarray, q_max: np.ndarray, v_max: np.ndarray,
+    h: float, hv: float, position: bool, velocity: bool, lower: np.ndarray, upper: np.ndarray,
+) -> None:
+    """The bounds of the module docstring, joint by joint, into ``lower`` and ``upper``."""
+    k = 2.0 / (h * h)
+    for i in range(q.shape[0]):
+        lo = -math.inf
+        hi = math.inf
+        if position:
+            reached = q[i] + v[i] * h  # the position reached at constant speed
+            if reached == reached:
+                lo = (q_min[i] - reached) * k
+                hi = (q_max[i] - reached) * k
+        if velocity:
+            vlo = -(v_max[i] + v[i]) / hv
+            vhi = (v_max[i] - v[i]) / hv
+            if vlo > lo:
+                lo = vlo
+            if vhi < hi:
+                hi = vhi
+            if lo > hi:  # contradictory: the velocity bound wins
+                lo = vlo
+                hi = vhi
+        lower[i] = lo
+        upper[i] = hi

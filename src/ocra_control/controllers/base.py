@@ -49,6 +49,7 @@ from ..constraints.limits import (
     JointLimits,
     JointVelocityLimits,
     TorqueLimits,
+    clip_torques,
 )
 from ..contacts.base import Contact
 from ..formulation import Formulation, FormulationMaps
@@ -455,15 +456,11 @@ class WholeBodyController(abc.ABC):
         model = self.model
         dv, tau, f = self.maps.split(x)
         if self.torque_limits.enabled:
-            lower, tau_max, accept = model.torque_bounds()
-            clipped = np.maximum(tau, lower)  # a copy
-            np.minimum(clipped, tau_max, out=clipped)
-            d = tau - clipped
-            if d.dot(d) and (np.abs(tau) > accept).any():  # clipped by more than rounding
-                over = np.abs(tau) - tau_max
-                return self._fallback(
-                    f"QP torques exceed the limits by up to {float(np.max(over)):.3g} Nm"
-                )
+            _, tau_max, accept = model.torque_bounds()
+            clipped = np.empty(tau.shape[0])
+            over = clip_torques(tau, tau_max, accept, clipped)
+            if over > -math.inf:  # clipped by more than rounding
+                return self._fallback(f"QP torques exceed the limits by up to {over:.3g} Nm")
             tau = clipped
         else:
             tau = tau.copy()
