@@ -216,7 +216,6 @@ class RobotModel:
             not np.array_equal(data.a[i].vector, bias[i]) for i in range(model.njoints)
         )
         Minv = pin.computeMinverse(model, data, q).copy()
-        self._lower = np.tril(np.ones((nv, nv), dtype=bool), -1)
         self._sym_M = not np.array_equal(M, M.T)
         self._sym_Minv = not np.array_equal(Minv, Minv.T)
 
@@ -355,7 +354,7 @@ class RobotModel:
         # give the drifts Jdot v), crba, nle, joint Jacobians, com, vcom, Jcom
         pin.computeAllTerms(model, data, q, v)
         if self._sym_M:
-            np.copyto(self.M, self.M.T, where=self._lower)
+            _mirror_upper(self.M)
         if self._second_fk:
             pin.forwardKinematics(model, data, q, v, self._zero_a)
         pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
@@ -430,7 +429,7 @@ class RobotModel:
         if not self._minv_valid:
             pin.computeMinverse(self.model, self.data, self.q)
             if self._sym_Minv:
-                np.copyto(self.Minv, self.Minv.T, where=self._lower)
+                _mirror_upper(self.Minv)
             self._minv_valid = True
         return self.Minv
 
@@ -495,3 +494,11 @@ def _store_state(
         for i in range(3, 7):
             q_out[i] = q[i] / nrm
     return True
+
+
+@njit(cache=True)
+def _mirror_upper(M: np.ndarray) -> None:
+    """Copy the upper triangle of ``M`` onto its lower one (Pinocchio fills the upper)."""
+    for i in range(M.shape[0]):
+        for j in range(i):
+            M[i, j] = M[j, i]

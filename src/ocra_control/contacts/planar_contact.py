@@ -17,6 +17,7 @@ from typing import ClassVar
 
 import numpy as np
 import numpy.typing as npt
+from numba import njit
 
 from ocra_utils import InvalidValueError, ShapeError
 
@@ -86,12 +87,24 @@ class PlanarContact(Contact):
 
     def _update_motion(self) -> None:
         m = self.motion
-        if m.kp == 0.0 and m.kd == 0.0:  # the common case: J dv = -Jdot v, no servo
+        if m.kp == 0.0 and m.kd == 0.0:  # J dv = -Jdot v, no servo
             c = self._frame
             self.A[...] = c.J
             np.negative(c.drift, out=self.r)
         else:
             m.update()
+
+    def _fused(self) -> bool:
+        """Whether :meth:`update` computes every row in one compiled pass."""
+        return self.no_motion and self.motion.kp == 0.0 and self.motion.kd == 0.0
+
+    def update(self) -> None:
+        if not self._fused():
+            super().update()
+            return
+        c = self._frame
+        _planar_rows(c.J, c.drift, c.R, self.points, self._pyramid, self.A, self.r, self.Jc,
+                     self.F)
 
     def _update_forces(self) -> None:
         c = self._frame
@@ -103,3 +116,36 @@ class PlanarContact(Contact):
         else:
             self.Jc[:] = self._G.dot(c.J)
         self._write_friction(R)
+
+
+@njit(cache=True)
+def _planar_rows(
+    J: np.ndarray, drift: np.ndarray, R: np.ndarray, points: np.ndarray, pyramid: np.ndarray,
+    A: np.ndarray, r: np.ndarray, Jc: np.ndarray, F: np.ndarray,
+) -> None:
+    """All rows of a hard planar contact without servo, in one pass.
+
+    No-motion rows ``A = J``, ``r = -Jdot v``; point Jacobians ``J_i = J_v - [R p_i]x J_w``
+    into ``Jc``; friction blocks ``pyramid R^T`` on the block diagonal of ``F``.
+    """
+    nv = J.shape[1]
+    for i in range(6):
+        for j in range(nv):
+            A[i, j] = J[i, j]
+        r[i] = -drift[i]
+    for k in range(points.shape[0]):
+        p0, p1, p2 = points[k, 0], points[k, 1], points[k, 2]
+        r0 = R[0, 0] * p0 + R[0, 1] * p1 + R[0, 2] * p2
+        r1 = R[1, 0] * p0 + R[1, 1] * p1 + R[1, 2] * p2
+        r2 = R[2, 0] * p0 + R[2, 1] * p1 + R[2, 2] * p2
+        b = 3 * k
+        for j in range(nv):
+            w0, w1, w2 = J[3, j], J[4, j], J[5, j]
+            # J_v - r x J_w
+            Jc[b, j] = J[0, j] - (r1 * w2 - r2 * w1)
+            Jc[b + 1, j] = J[1, j] - (r2 * w0 - r0 * w2)
+            Jc[b + 2, j] = J[2, j] - (r0 * w1 - r1 * w0)
+        for a in range(5):
+            for c in range(3):
+                F[5 * k + a, b + c] = (pyramid[a, 0] * R[c, 0] + pyramid[a, 1] * R[c, 1]
+                                       + pyramid[a, 2] * R[c, 2])

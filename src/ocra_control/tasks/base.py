@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 import numpy.typing as npt
+from numba import njit
 
 from ocra_utils import InvalidValueError, ModelError, ShapeError, broadcast_vector
 
@@ -278,31 +279,19 @@ class MotionTask(Task):
         """Whether ``kp`` and ``kd`` are scalars (the 3-row fast paths need it)."""
         return type(self._kp) is float and type(self._kd) is float
 
-    def _finish3(
-        self, e0: float, e1: float, e2: float, d0: float, d1: float, d2: float,
-        a0: float, a1: float, a2: float,
+    def _servo3(
+        self, J: np.ndarray, velocity: np.ndarray, drift: np.ndarray, row: int,
+        target: np.ndarray, current: np.ndarray, v_des: np.ndarray,
     ) -> None:
-        """The end of :meth:`update` for a 3-row task with scalar gains, in plain floats.
+        """The whole of :meth:`update` for a 3-row task with scalar gains, compiled.
 
-        ``e`` and ``de`` are the errors, ``a`` the drift ``Jdot v``; writes ``e``, ``de``,
-        ``drift`` and ``r = a_ref + kp e + kd de - a`` (a 3-vector costs more as numpy calls
-        than as float arithmetic).
+        Rows ``row:row + 3`` of ``J``, ``velocity`` and ``drift`` are the task's Jacobian,
+        velocity and ``Jdot v``; the error is ``target - current``. Writes ``A``, ``e``,
+        ``de``, ``drift`` and ``r = a_ref + kp e + kd de - Jdot v`` (as numpy calls on
+        3-vectors this costs several times more).
         """
-        kp, kd = self._kp, self._kd
-        E, D, A, r = self.e, self.de, self.drift, self.r
-        E[0] = e0
-        E[1] = e1
-        E[2] = e2
-        D[0] = d0
-        D[1] = d1
-        D[2] = d2
-        A[0] = a0
-        A[1] = a1
-        A[2] = a2
-        f0, f1, f2 = self._a_ref.tolist()
-        r[0] = f0 + kp * e0 + kd * d0 - a0
-        r[1] = f1 + kp * e1 + kd * d1 - a1
-        r[2] = f2 + kp * e2 + kd * d2 - a2
+        servo3(J, velocity, drift, row, target, current, v_des, self._a_ref, self._kp,
+               self._kd, self.A, self.e, self.de, self.drift, self.r)
 
     @property
     def a_ref(self) -> np.ndarray:
@@ -337,3 +326,23 @@ class MotionTask(Task):
         out["kp"] = np.asarray(self.kp).tolist()
         out["kd"] = np.asarray(self.kd).tolist()
         return out
+
+
+@njit(cache=True)
+def servo3(
+    J: np.ndarray, velocity: np.ndarray, drift: np.ndarray, row: int, target: np.ndarray,
+    current: np.ndarray, v_des: np.ndarray, a_ref: np.ndarray, kp: float, kd: float,
+    A: np.ndarray, e: np.ndarray, de: np.ndarray, drift_out: np.ndarray, r: np.ndarray,
+) -> None:
+    """See :meth:`MotionTask._servo3`."""
+    for i in range(3):
+        k = row + i
+        for j in range(J.shape[1]):
+            A[i, j] = J[k, j]
+        ei = target[i] - current[i]
+        di = v_des[i] - velocity[k]
+        ai = drift[k]
+        e[i] = ei
+        de[i] = di
+        drift_out[i] = ai
+        r[i] = a_ref[i] + kp * ei + kd * di - ai

@@ -73,17 +73,10 @@ class CoMTask(MotionTask):
         if not self._all or not self._scalar_gains():
             super().update()
             return
-        m = self.model  # all three axes: plain-float servo
+        m = self.model  # all three axes: compiled servo
         if self._p_des is None:
             self._p_des = m.com.copy()
-        self.A[...] = m.Jcom
-        cx, cy, cz = m.com.tolist()
-        qx, qy, qz = self._p_des.tolist()
-        v = m.com_velocity.tolist()
-        w = self._v_des.tolist()
-        a = m.com_drift.tolist()
-        self._finish3(qx - cx, qy - cy, qz - cz, w[0] - v[0], w[1] - v[1], w[2] - v[2],
-                      a[0], a[1], a[2])
+        self._servo3(m.Jcom, m.com_velocity, m.com_drift, 0, self._p_des, m.com, self._v_des)
 
     def _compute(self) -> None:
         m = self.model

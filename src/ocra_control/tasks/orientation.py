@@ -19,6 +19,9 @@ if TYPE_CHECKING:
 
 __all__ = ["OrientationTask"]
 
+_ZERO3 = np.zeros(3)
+_ZERO3.flags.writeable = False
+
 
 class OrientationTask(FrameTask):
     """Orientation of a frame (3 angular rows, world-aligned)."""
@@ -68,13 +71,8 @@ class OrientationTask(FrameTask):
         R = self._rotation()
         if self._R_des is None:
             self._R_des = R.copy()
-        self.A[...] = c.J[3:]
-        e = pin.log3(self._R_des.dot(R.T)).tolist()
-        v = c.velocity.tolist()
-        w = self._w_des.tolist()
-        a = c.drift.tolist()
-        self._finish3(e[0], e[1], e[2], w[0] - v[3], w[1] - v[4], w[2] - v[5],
-                      a[3], a[4], a[5])
+        e = pin.log3(self._R_des.dot(R.T))
+        self._servo3(c.J, c.velocity, c.drift, 3, e, _ZERO3, self._w_des)
 
     def _compute(self) -> None:
         c = self._cache

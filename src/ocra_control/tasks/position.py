@@ -75,18 +75,10 @@ class PositionTask(FrameTask):
         if self._has_offset or not self._all or not self._scalar_gains():
             super().update()
             return
-        c = self._cache  # the frame origin along x, y, z: plain-float servo
-        self.A[...] = c.J[:3]
-        p = c.p
+        c = self._cache  # the frame origin along x, y, z: compiled servo
         if self._p_des is None:
-            self._p_des = p.copy()
-        px, py, pz = p.tolist()
-        qx, qy, qz = self._p_des.tolist()
-        v = c.velocity.tolist()
-        w = self._v_des.tolist()
-        a = c.drift.tolist()
-        self._finish3(qx - px, qy - py, qz - pz, w[0] - v[0], w[1] - v[1], w[2] - v[2],
-                      a[0], a[1], a[2])
+            self._p_des = c.p.copy()
+        self._servo3(c.J, c.velocity, c.drift, 0, self._p_des, c.p, self._v_des)
 
     def _compute(self) -> None:
         c = self._cache

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 import numpy.typing as npt
+from numba import njit
 
 from ocra_utils import DuplicateNameError, ModelError, as_vector
 
@@ -65,11 +66,6 @@ class _PostureTask(MotionTask):
 
     def bind(self, model: RobotModel) -> None:
         super().bind(model)
-        # e and de as the rows of one array: with scalar gains, r = [kp, kd] [e; de] is one
-        # product
-        self._errors = np.zeros((2, self.dim))
-        self.e, self.de = self._errors[0], self._errors[1]
-        self._gains = np.zeros(2)
         if self._pending is not None:
             self.set_desired(*self._pending)  # type: ignore[arg-type]
             self._pending = None
@@ -108,17 +104,20 @@ class _PostureTask(MotionTask):
 
     def update(self) -> None:
         # the drift of a joint selection is zero: r = a_ref + kp e + kd de
+        kp, kd = self._kp, self._kd
+        if type(kp) is float and type(kd) is float:
+            model = self.model
+            if self._q_des is None:
+                self._q_des = model.q[self._qi]  # hold the posture it had when it started
+            has_v = self._v_des is not None
+            _posture_servo(model.q, model.v, self._qi, self._vi, self._q_des,
+                           self._v_des if has_v else self._q_des, has_v, self._a_ref, kp, kd,
+                           self.e, self.de, self.r)
+            return
         self._compute()
         r = self.r
-        kp, kd = self._kp, self._kd
-        if type(kp) is float and type(kd) is float and r.flags.c_contiguous:
-            gains = self._gains
-            gains[0] = kp
-            gains[1] = kd
-            gains.dot(self._errors, out=r)
-        else:
-            np.multiply(self.e, kp, out=r)
-            r += kd * self.de
+        np.multiply(self.e, kp, out=r)
+        r += kd * self.de
         r += self._a_ref
 
     def _compute(self) -> None:
@@ -161,3 +160,18 @@ class PartialPostureTask(_PostureTask):
 
     def _bind(self, model: RobotModel) -> int:
         return self._select(model, self._joint_request)
+
+
+@njit(cache=True)
+def _posture_servo(
+    q: np.ndarray, v: np.ndarray, qi: np.ndarray, vi: np.ndarray, q_des: np.ndarray,
+    v_des: np.ndarray, has_v_des: bool, a_ref: np.ndarray, kp: float, kd: float,
+    e: np.ndarray, de: np.ndarray, r: np.ndarray,
+) -> None:
+    """Errors and ``r = a_ref + kp e + kd de`` of the selected joints, scalar gains."""
+    for k in range(qi.shape[0]):
+        ek = q_des[k] - q[qi[k]]
+        dk = (v_des[k] if has_v_des else 0.0) - v[vi[k]]
+        e[k] = ek
+        de[k] = dk
+        r[k] = a_ref[k] + kp * ek + kd * dk
