@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from numba import njit
 
 from ..tasks.base import Task
 
@@ -26,6 +27,8 @@ class RowStack:
         self.r = np.zeros(k)
         self.w = np.zeros(k)
         self.rows: dict[str, slice] = {}
+        self._H = np.zeros((0, 0))
+        self._g = np.zeros(0)
         start = 0
         for t in self.tasks:
             rows = slice(start, start + t.dim)
@@ -39,11 +42,35 @@ class RowStack:
         return self.A.shape[0]
 
     def normal_equations(self, reg: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-        """``(A^T W A + reg I, -A^T W r)``: the cost ``0.5 x^T H x + g^T x`` of the stack."""
-        WAt = self.A.T * self.w  # A^T W: one product for H, one for g
-        H = WAt.dot(self.A)
-        if reg:
-            H.ravel()[:: H.shape[0] + 1] += reg  # H is fresh and contiguous: ravel is a view
-        g = WAt.dot(self.r)
-        np.negative(g, out=g)
-        return H, g
+        """``(A^T W A + reg I, -A^T W r)``: the cost ``0.5 x^T H x + g^T x`` of the stack.
+
+        The arrays are buffers of the stack, overwritten by the next call. Zero entries of
+        ``A`` are skipped, so selection rows (posture tasks) cost one update of ``H`` each.
+        """
+        n = self.A.shape[1]
+        if self._H.shape[0] != n:
+            self._H = np.zeros((n, n))
+            self._g = np.zeros(n)
+        _normal_equations(self.A, self.w, self.r, reg, self._H, self._g)
+        return self._H, self._g
+
+
+@njit(cache=True, fastmath={"reassoc", "contract"})
+def _normal_equations(
+    A: np.ndarray, w: np.ndarray, r: np.ndarray, reg: float, H: np.ndarray, g: np.ndarray
+) -> None:
+    """``H = A^T diag(w) A + reg I`` and ``g = -A^T diag(w) r``, row by row of ``A``."""
+    k, n = A.shape
+    H[:, :] = 0.0
+    g[:] = 0.0
+    for p in range(k):
+        wp = w[p]
+        rp = r[p]
+        for i in range(n):
+            a = A[p, i] * wp
+            if a != 0.0:
+                for j in range(n):
+                    H[i, j] += a * A[p, j]
+                g[i] -= a * rp
+    for i in range(n):
+        H[i, i] += reg
