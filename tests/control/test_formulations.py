@@ -217,3 +217,24 @@ def test_clip_torques_rounds_at_the_limits_and_reports_real_excess():
     np.testing.assert_array_equal(out, [10.0, -20.0, 1e9])
     assert clip_torques(np.array([1.0, 23.5, 0.0]), tau_max, accept, out) == pytest.approx(3.5)
     assert clip_torques(np.array([np.nan, 0.0, 0.0]), tau_max, accept, out) == np.inf
+
+
+@pytest.mark.parametrize("theta", [0.0, 1e-12, 1e-7, 1e-4, 0.3, 2.0, np.pi - 0.1,
+                                   np.pi - 1e-3, np.pi - 1e-7])
+def test_rotation_error_is_pinocchio_log3(theta: float) -> None:
+    import pinocchio as pin
+
+    from ocra_control.tasks._geometry import rotation_error
+
+    rng = np.random.default_rng(int(theta * 1e6) % 1000)
+    out = np.zeros(3)
+    for _ in range(20):
+        axis = rng.standard_normal(3)
+        axis /= np.linalg.norm(axis)
+        R = pin.exp3(rng.standard_normal(3))
+        R_des = pin.exp3(theta * axis) @ R
+        rotation_error(R_des, R, out)
+        np.testing.assert_allclose(pin.exp3(out), R_des @ R.T, atol=1e-13)
+        assert np.linalg.norm(out) == pytest.approx(theta, abs=1e-9)
+        if theta < np.pi - 1e-6:  # at pi both signs are the same rotation
+            np.testing.assert_allclose(out, pin.log3(R_des @ R.T), atol=1e-9)

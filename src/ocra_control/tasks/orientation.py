@@ -10,8 +10,8 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 import numpy.typing as npt
-import pinocchio as pin
 
+from ._geometry import rotation_error
 from .frame_task import FrameTask, as_rotation
 
 if TYPE_CHECKING:
@@ -32,6 +32,7 @@ class OrientationTask(FrameTask):
         super().__init__(name, frame, **kwargs)  # type: ignore[arg-type]
         self._R_des: np.ndarray | None = None
         self._w_des = np.zeros(3)
+        self._log = np.zeros(3)  # log(R_des R^T) of the last update
 
     def _bind(self, model: RobotModel) -> int:
         self._bind_frame(model)
@@ -71,8 +72,8 @@ class OrientationTask(FrameTask):
         R = self._rotation()
         if self._R_des is None:
             self._R_des = R.copy()
-        e = pin.log3(self._R_des.dot(R.T))
-        self._servo3(c.J, c.velocity, c.drift, 3, e, _ZERO3, self._w_des)
+        rotation_error(self._R_des, R, self._log)
+        self._servo3(c.J, c.velocity, c.drift, 3, self._log, _ZERO3, self._w_des)
 
     def _compute(self) -> None:
         c = self._cache
@@ -81,5 +82,5 @@ class OrientationTask(FrameTask):
             self._R_des = R.copy()
         self.A[:] = c.J[3:]
         self.drift[:] = c.drift[3:]
-        self.e[:] = pin.log3(self._R_des @ R.T)
+        rotation_error(self._R_des, R, self.e)
         np.subtract(self._w_des, c.velocity[3:], out=self.de)

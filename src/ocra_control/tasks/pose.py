@@ -13,7 +13,7 @@ import pinocchio as pin
 
 from ocra_utils import ShapeError, as_vector
 
-from ._geometry import axes_name, parse_axes, point_terms
+from ._geometry import axes_name, parse_axes, point_terms, rotation_error
 from .frame_task import FrameTask, as_rotation
 
 if TYPE_CHECKING:
@@ -84,7 +84,7 @@ class PoseTask(FrameTask):
         d6[:3] = a_p
         d6[3:] = c.drift[3:]
         e6[:3] = self._p_des - p
-        e6[3:] = pin.log3(self._R_des @ R.T)
+        rotation_error(self._R_des, R, e6[3:])
         de6[:3] = self._v_des6[:3] - v_p
         de6[3:] = self._v_des6[3:] - c.velocity[3:]
         if self._all:

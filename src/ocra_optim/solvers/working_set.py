@@ -97,8 +97,6 @@ class WorkingSetSolver:
         self.predict = bool(predict)
         self.active_tol = float(active_tol)
         self.dual_tol = float(dual_tol)
-        self._rows: np.ndarray | None = None  # sorted indices of the kept rows of C
-        self._m = -1  # number of rows of C the indices refer to
         self._sub: QPProblem | None = None
         self._source: tuple[Any, ...] = ()
         # two activity buffers: the last solution's (the prediction) and the next one's
@@ -106,7 +104,7 @@ class WorkingSetSolver:
         self._last: _Activity | None = None
         self._next: _Activity | None = None
         self._L = np.zeros((0, 0))
-        self._predictable = False  # the last activity is a prediction for this structure
+        self._known = False  # the last activity belongs to a solution of this structure
         self._key: tuple[int, int, int, bool] = (-1, -1, -1, False)
         self.rounds = 0  # backend solves made by the last call
         self.rows_used = 0  # rows of C in the last successful solve
@@ -115,10 +113,9 @@ class WorkingSetSolver:
 
     def reset(self) -> None:
         """Forget the working subset, the predicted active set and the backend's warm start."""
-        self._rows = None
         self._sub = None
         self._source = ()
-        self._predictable = False
+        self._known = False
         self.inner.reset()
 
     def __getattr__(self, name: str) -> Any:  # options of the backend (eps_abs, ...)
@@ -133,12 +130,12 @@ class WorkingSetSolver:
             self._size = (n, m)
             self._last, self._next = _Activity(n, m), _Activity(n, m)
             self._L = np.zeros((n, n))
-            self._predictable = False
+            self._known = False
         key = (n, p.n_eq, m, p.lb is not None or p.ub is not None)
         if self._key != key:
             self._key = key
-            self._predictable = False
-        if self.predict and self._predictable:
+            self._known = False
+        if self.predict and self._known:
             sol = self._predicted(p)
             if sol is not None:
                 return sol
@@ -158,10 +155,7 @@ class WorkingSetSolver:
     def _adopt(self) -> None:
         """The checked activity becomes the prediction (and seeds the working subset)."""
         self._last, self._next = self._next, self._last
-        act = self._last
-        assert act is not None
-        self._rows = act.near[: act.n_near].copy()
-        self._predictable = True
+        self._known = True
 
     # ------------------------------------------------------------------ stage 0
     def _predicted(self, p: QPProblem) -> QPSolution | None:
@@ -197,10 +191,10 @@ class WorkingSetSolver:
             self.rounds = 1
             self.rows_used = 0
             return self._finish(p, inner.solve(p), "subset")
-        rows = self._rows
-        if rows is None or self._m != m:
-            rows = _NO_ROWS
-        self._m = m
+        last = self._last
+        assert last is not None
+        # the rows nearly active at the last solution (sorted)
+        rows = last.near[: last.n_near].copy() if self._known else _NO_ROWS
         elapsed = 0.0
         iterations = 0
         for rounds in range(1, self.max_rounds + 1):
@@ -240,8 +234,7 @@ class WorkingSetSolver:
         self.stage = stage
         self.stages[stage] += 1
         if not sol.ok:
-            self._rows = None
-            self._predictable = False
+            self._known = False
             return sol
         worst, worst_b, residual = check if check is not None else self._check(p, sol.x)
         residual = max(residual, -worst, -worst_b, 0.0)
@@ -249,8 +242,7 @@ class WorkingSetSolver:
             sol.status = SolveStatus.FAILED
             sol.message = f"{self.name}: NaN in the problem data"
             sol.x = np.full(p.n, np.nan)
-            self._rows = None
-            self._predictable = False
+            self._known = False
             return sol
         sol.primal_residual = residual
         self._adopt()
