@@ -170,6 +170,10 @@ class RobotModel:
         self.frame_names: tuple[str, ...] = tuple(f.name for f in model.frames)
         self._frames: dict[str, _FrameCache] = {}
         self._frame_list: list[_FrameCache] = []
+        self._frame_J = np.zeros((0, 6, self.nv))
+        self._frame_vel = np.zeros((0, 6))
+        self._frame_pos = np.zeros((0, 3))
+        self._frame_masks = np.zeros((0, self.nv), dtype=np.bool_)
 
         nv = self.nv
         self.q = pin.neutral(model)
@@ -306,9 +310,35 @@ class RobotModel:
             cache = _FrameCache(frame, self.frame_id(frame), self.nv)
             self._frames[frame] = cache
             self._frame_list.append(cache)
+            self._stack_frames()
             if self.updated:
                 self._update_frame(cache)
         return cache
+
+    def _stack_frames(self) -> None:
+        """Lay out the tracked frames' Jacobians and twists in stacked arrays.
+
+        :meth:`update` fills them for all frames in one pass from Pinocchio's joint
+        Jacobians; each frame's ``J`` and ``velocity`` are views of them.
+        """
+        k, nv = len(self._frame_list), self.nv
+        old = self._frame_list[:-1]
+        self._frame_J = np.zeros((k, 6, nv))
+        self._frame_vel = np.zeros((k, 6))
+        self._frame_pos = np.zeros((k, 3))
+        masks = np.zeros((k, nv), dtype=np.bool_)
+        joints = self.model.joints
+        for i, cache in enumerate(self._frame_list):
+            for j in self.model.supports[self.model.frames[cache.fid].parentJoint]:
+                if j > 0:
+                    masks[i, joints[j].idx_v : joints[j].idx_v + joints[j].nv] = True
+            if i < len(old):  # keep the values of the frames already computed
+                self._frame_J[i] = cache.J
+                self._frame_vel[i] = cache.velocity
+                self._frame_pos[i] = cache.p
+            cache.J = self._frame_J[i]
+            cache.velocity = self._frame_vel[i]
+        self._frame_masks = masks
 
     def check_state(self, q: npt.ArrayLike, v: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Validate a state: shapes ``(nq,)``, ``(nv,)``, finite, unit base quaternion."""
@@ -359,16 +389,17 @@ class RobotModel:
             pin.forwardKinematics(model, data, q, v, self._zero_a)
         pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
         placement_of = pin.updateFramePlacement
-        jacobian_of = pin.getFrameJacobian
         drift_of = pin.getFrameClassicalAcceleration
-        for cache in self._frame_list:
+        positions = self._frame_pos
+        for i, cache in enumerate(self._frame_list):
             fid = cache.fid
             cache.placement = placement = placement_of(model, data, fid)
             cache.R = placement.rotation
-            cache.p = placement.translation
-            cache.J = J = jacobian_of(model, data, fid, _LWA)
-            cache.velocity = J.dot(v)
+            cache.p = positions[i] = placement.translation
             cache.drift = drift_of(model, data, fid, _LWA).vector
+        if self._frame_list:
+            _frame_jacobians(data.J, v, positions, self._frame_masks, self._frame_J,
+                             self._frame_vel)
         self._minv_valid = False
         if self.need_minv:
             self.mass_matrix_inverse()
@@ -383,8 +414,8 @@ class RobotModel:
         cache.placement = placement
         cache.R = placement.rotation
         cache.p = placement.translation
-        cache.J = J = pin.getFrameJacobian(model, data, fid, _LWA)
-        cache.velocity = J.dot(self.v)
+        cache.J[...] = pin.getFrameJacobian(model, data, fid, _LWA)
+        cache.J.dot(self.v, out=cache.velocity)
         cache.drift = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).vector
 
     # ------------------------------------------------------------------ accessors
@@ -502,3 +533,47 @@ def _mirror_upper(M: np.ndarray) -> None:
     for i in range(M.shape[0]):
         for j in range(i):
             M[i, j] = M[j, i]
+
+
+@njit(cache=True)
+def _frame_jacobians(
+    J: np.ndarray, v: np.ndarray, positions: np.ndarray, masks: np.ndarray,
+    J_out: np.ndarray, vel_out: np.ndarray,
+) -> None:
+    """LOCAL_WORLD_ALIGNED Jacobians and twists of frames at world ``positions``.
+
+    ``J`` is Pinocchio's world-frame joint Jacobian (``data.J``: the twist at the world
+    origin); a frame at ``p`` moves with ``[v_0 + w x p; w] = [J_v - [p]x J_w; J_w] v`` over
+    the joints that support it (``masks``), which is what ``getFrameJacobian`` returns.
+    """
+    nv = J.shape[1]
+    for f in range(positions.shape[0]):
+        px, py, pz = positions[f, 0], positions[f, 1], positions[f, 2]
+        t0 = t1 = t2 = t3 = t4 = t5 = 0.0
+        for j in range(nv):
+            if masks[f, j]:
+                wx, wy, wz = J[3, j], J[4, j], J[5, j]
+                a0 = J[0, j] - (py * wz - pz * wy)
+                a1 = J[1, j] - (pz * wx - px * wz)
+                a2 = J[2, j] - (px * wy - py * wx)
+            else:
+                a0 = a1 = a2 = wx = wy = wz = 0.0
+            J_out[f, 0, j] = a0
+            J_out[f, 1, j] = a1
+            J_out[f, 2, j] = a2
+            J_out[f, 3, j] = wx
+            J_out[f, 4, j] = wy
+            J_out[f, 5, j] = wz
+            vj = v[j]
+            t0 += a0 * vj
+            t1 += a1 * vj
+            t2 += a2 * vj
+            t3 += wx * vj
+            t4 += wy * vj
+            t5 += wz * vj
+        vel_out[f, 0] = t0
+        vel_out[f, 1] = t1
+        vel_out[f, 2] = t2
+        vel_out[f, 3] = t3
+        vel_out[f, 4] = t4
+        vel_out[f, 5] = t5

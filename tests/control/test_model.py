@@ -144,3 +144,29 @@ def test_from_urdf_errors(tmp_path):
     bad.write_text("<robot><link/></robot>")
     with pytest.raises(ModelError, match="could not load"):
         RobotModel.from_urdf(bad)
+
+
+@pytest.mark.parametrize("robot", ["icub", "panda"])
+def test_stacked_frame_jacobians_are_pinocchio_s(robot, request):
+    """The frames' Jacobians and twists computed in one pass equal getFrameJacobian's and
+    J v, for frames tracked before and after an update."""
+    model = request.getfixturevalue(robot)
+    names = [f.name for f in model.model.frames][1:]
+    rng = np.random.default_rng(5)
+    picked = [names[i] for i in rng.choice(len(names), size=6, replace=False)]
+    for f in picked[:3]:
+        model.track_frame(f)
+    for step in range(3):
+        q, v = random_state(model, rng)
+        model.update(q, v)
+        if step == 1:
+            for f in picked[3:]:
+                model.track_frame(f)
+        data = model.model.createData()
+        pin.computeJointJacobians(model.model, data, q)
+        pin.updateFramePlacements(model.model, data)
+        for f in picked[: 3 if step == 0 else 6]:
+            fid = model.model.getFrameId(f)
+            ref = pin.getFrameJacobian(model.model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            np.testing.assert_allclose(model.jacobian(f), ref, atol=1e-12)
+            np.testing.assert_allclose(model.frame_velocity(f), ref @ v, atol=1e-12)
