@@ -29,3 +29,40 @@ def test_demo_command_writes_log_and_plot(tmp_path, capsys):
     data = Recorder.load(log)
     assert data["tau"].shape == (300, 32)
     assert png.stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_an_unloaded_sole_corner_keeps_the_prediction_exact():
+    """CoM moved over the left foot: corners of the right sole carry no force, so all their
+    friction rows are active and linearly dependent. The predicted active set still answers
+    every cycle once settled, with the same solution as the backend on the whole problem."""
+    import numpy as np
+    import pinocchio as pin
+
+    from ocra_control import WocraController
+    from ocra_icub import load_model
+    from ocra_icub.demo import build_standing_controller
+    from ocra_optim import get_solver
+
+    model = load_model()
+    q, v = model.home.copy(), np.zeros(model.nv)
+    model.update(q, v)
+    ctrl = build_standing_controller(model, WocraController, solver="daqp")
+    com = ctrl.get_task("com")
+    com0 = model.com.copy()
+    for k in range(1500):
+        com.set_desired(com0 + np.array((0.0, 0.075 * min(1.0, k / 800), 0.0)))
+        model.update(q, v)
+        result = ctrl.compute()
+        assert result.ok, result.message
+        if k == 1299:
+            before = dict(ctrl.solver.stages)
+        v = v + result.dv * 1e-3
+        q = pin.integrate(model.model, q, v * 1e-3)
+    assert ctrl.solver.stages["predicted"] - before["predicted"] == 200
+    unloaded = np.abs(result.contact_forces["r_sole"][:, 2]) < 1e-9
+    assert unloaded.any()
+    reference = get_solver("quadprog").solve(ctrl.problem)
+    assert reference.ok
+    tau_ref = reference.x[: model.na]
+    np.testing.assert_allclose(result.tau, tau_ref, atol=1e-6 * max(1.0, np.abs(tau_ref).max()))

@@ -215,3 +215,22 @@ def test_the_stage_counts_add_up() -> None:
     ws.reset()
     ws.solve(problem)
     assert ws.stage == "subset"
+
+
+def test_a_degenerate_active_set_is_held_by_its_independent_part() -> None:
+    """A contact point pushed away from its surface: the optimum is f = 0, where the four
+    pyramid rows and the normal-force row are all active (five rows on three unknowns).
+    The prediction holds an independent subset of them and still answers, exactly."""
+    m = 0.3 / np.sqrt(2.0)
+    C = np.array([[1, 0, -m], [-1, 0, -m], [0, 1, -m], [0, -1, -m], [0, 0, 1.0]])
+    problem = QPProblem(H=np.eye(3), g=np.array([0.1, -0.2, 5.0]), C=C,
+                        l=np.array([-np.inf] * 4 + [0.0]), u=np.array([0.0] * 4 + [np.inf]))
+    for backend in BACKENDS:
+        ws = _screened(backend)
+        for cycle in range(4):
+            sol = ws.solve(problem)
+            assert sol.ok, sol.message
+            np.testing.assert_allclose(sol.x, 0.0, atol=1e-9)
+            assert ws.stage == ("subset" if cycle == 0 else "predicted"), backend
+        held_rows = ws._held[0]
+        assert 0 < held_rows.shape[0] <= 3  # independent: at most 3 rows on 3 unknowns

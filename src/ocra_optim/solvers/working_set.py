@@ -37,6 +37,7 @@ import time
 from typing import Any
 
 import numpy as np
+from scipy.optimize import nnls
 
 from ..problem import QPProblem
 from ..solution import QPSolution, SolveStatus
@@ -105,6 +106,8 @@ class WorkingSetSolver:
         self._next: _Activity | None = None
         self._L = np.zeros((0, 0))
         self._known = False  # the last activity belongs to a solution of this structure
+        # the active set held by the next prediction: rows of C and bounds, with their sides
+        self._held: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._key: tuple[int, int, int, bool] = (-1, -1, -1, False)
         self.rounds = 0  # backend solves made by the last call
         self.rows_used = 0  # rows of C in the last successful solve
@@ -116,6 +119,7 @@ class WorkingSetSolver:
         self._sub = None
         self._source = ()
         self._known = False
+        self._held = None
         self.inner.reset()
 
     def __getattr__(self, name: str) -> Any:  # options of the backend (eps_abs, ...)
@@ -131,11 +135,13 @@ class WorkingSetSolver:
             self._last, self._next = _Activity(n, m), _Activity(n, m)
             self._L = np.zeros((n, n))
             self._known = False
+            self._held = None
         key = (n, p.n_eq, m, p.lb is not None or p.ub is not None)
         if self._key != key:
             self._key = key
             self._known = False
-        if self.predict and self._known:
+            self._held = None
+        if self.predict and self._held is not None:
             sol = self._predicted(p)
             if sol is not None:
                 return sol
@@ -161,21 +167,19 @@ class WorkingSetSolver:
     def _predicted(self, p: QPProblem) -> QPSolution | None:
         """The minimiser on the predicted active set, or None if it is not the optimum."""
         t0 = time.perf_counter()
-        last, act = self._last, self._next
-        assert last is not None and act is not None
+        act, held = self._next, self._held
+        assert act is not None and held is not None
         x = np.empty(p.n)
         code, residual, objective, act.n_act, act.n_bact, act.n_near = solve_on_active_set(
             p.H, p.g, p.A, p.b, p.C, p.l, p.u,
             p.lb if p.lb is not None else _NONE, p.ub if p.ub is not None else _NONE,
-            last.rows[: last.n_act], last.row_side[: last.n_act],
-            last.bounds[: last.n_bact], last.bound_side[: last.n_bact],
-            self.tol, self.dual_tol, self.active_tol, self.margin, self._L, x,
+            *held, self.tol, self.dual_tol, self.active_tol, self.margin, self._L, x,
             *act.outputs(),
         )
         if code != OK:
             return None
-        self.rows_used = last.n_act
-        self._adopt()
+        self.rows_used = held[0].shape[0]
+        self._adopt()  # and the same rows stay held
         self.rounds = 0
         self.stage = "predicted"
         self.stages["predicted"] += 1
@@ -235,6 +239,7 @@ class WorkingSetSolver:
         self.stages[stage] += 1
         if not sol.ok:
             self._known = False
+            self._held = None
             return sol
         worst, worst_b, residual = check if check is not None else self._check(p, sol.x)
         residual = max(residual, -worst, -worst_b, 0.0)
@@ -243,10 +248,59 @@ class WorkingSetSolver:
             sol.message = f"{self.name}: NaN in the problem data"
             sol.x = np.full(p.n, np.nan)
             self._known = False
+            self._held = None
             return sol
         sol.primal_residual = residual
         self._adopt()
+        if self.predict:
+            self._held = self._independent_active_set(p, sol.x)
         return sol
+
+    def _independent_active_set(
+        self, p: QPProblem, x: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The active rows and bounds at a backend's solution ``x`` that carry its
+        multipliers: the set the next prediction holds.
+
+        Rows with zero slack can be linearly dependent (a contact point without force has
+        all its friction rows active: four or five rows on three unknowns), and holding
+        them all would make the prediction's ``G H^-1 G^T`` singular. The multipliers
+        solve ``H x + g + A^T mu + sum_i s_i lambda_i c_i = 0`` with ``lambda >= 0`` over the
+        candidates (``s_i`` their sides); a nonnegative least-squares solution (Lawson and
+        Hanson) has a linearly independent support, which is the set returned.
+        """
+        act = self._last
+        assert act is not None
+        rows, row_side = act.rows[: act.n_act], act.row_side[: act.n_act]
+        bounds, bound_side = act.bounds[: act.n_bact], act.bound_side[: act.n_bact]
+        k_r, k_b = rows.shape[0], bounds.shape[0]
+        if k_r + k_b == 0:
+            return (_NO_ROWS, _NONE, _NO_ROWS, _NONE)
+        n, n_eq = p.n, p.n_eq
+        # columns: +-A^T (free multipliers), then each candidate toward its side (both
+        # directions for a row whose two sides are equal)
+        two_r, two_b = row_side == 0.0, bound_side == 0.0
+        cols = [p.A.T, -p.A.T, p.C[rows].T * np.where(two_r, 1.0, row_side),
+                -p.C[rows[two_r]].T]
+        E = np.zeros((n, k_b))
+        E[bounds, np.arange(k_b)] = np.where(two_b, 1.0, bound_side)
+        cols += [E, -E[:, two_b]]
+        M = np.concatenate(cols, axis=1)
+        residual = p.H.dot(x)
+        residual += p.g
+        try:
+            z, _ = nnls(M, -residual, maxiter=10 * M.shape[1])
+        except Exception:  # no NNLS solution: hold every candidate, the check decides
+            return (rows.copy(), row_side.copy(), bounds.copy(), bound_side.copy())
+        j = 2 * n_eq
+        on_r = z[j : j + k_r] > 0.0
+        j += k_r
+        on_r[two_r] |= z[j : j + int(two_r.sum())] > 0.0
+        j += int(two_r.sum())
+        on_b = z[j : j + k_b] > 0.0
+        j += k_b
+        on_b[two_b] |= z[j:] > 0.0
+        return (rows[on_r], row_side[on_r], bounds[on_b], bound_side[on_b])
 
     # ------------------------------------------------------------------ helpers
     def _subproblem(self, p: QPProblem, rows: np.ndarray) -> QPProblem:
