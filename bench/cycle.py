@@ -23,6 +23,7 @@ are shared and noisy: compare side by side). ``--json`` prints one JSON object i
     python bench/cycle.py                       # WOCRA, all installed solvers, both formulations
     python bench/cycle.py --controllers wocra hocra hybrid --solvers daqp
     python bench/cycle.py --solvers daqp --formulations reduced --cycles 5000
+    python bench/cycle.py --solvers daqp --formulations reduced --predict on off
     python bench/cycle.py --json
 """
 
@@ -47,13 +48,14 @@ CONTROLLERS = {"wocra": WocraController, "hocra": HocraController, "hybrid": Hyb
 
 
 def run(controller: str, solver: str, formulation: str, cycles: int,
-        dt: float = 1e-3) -> dict[str, object]:
+        dt: float = 1e-3, predict: bool = True) -> dict[str, object]:
     """Run one configuration; return per-phase samples [s] and a tracking check."""
     model = load_model()
     q, v = model.home.copy(), np.zeros(model.nv)
     model.update(q, v)
     ctrl = build_standing_controller(model, CONTROLLERS[controller], solver=solver,
-                                     formulation=formulation, dt=dt)
+                                     formulation=formulation, dt=dt,
+                                     predict_active_set=predict)
     com = ctrl.get_task("com")
     com0 = model.com.copy()
     samples = {p: np.zeros(cycles) for p in PHASES}
@@ -79,8 +81,11 @@ def run(controller: str, solver: str, formulation: str, cycles: int,
         err2 += float(np.sum((model.com - com.desired_position) ** 2))
         v = v + result.dv * dt
         q = pin.integrate(model.model, q, v * dt)
+    stages = getattr(ctrl.solver, "stages", None)  # the weighted controller's solver
+    used = sum(stages.values()) if stages else 0  # hierarchical cascades have their own
+    predicted = 100.0 * stages["predicted"] / used if used else float("nan")
     return {"samples": {**samples, **dict(sorted(levels.items()))}, "fallbacks": fallbacks,
-            "com_rms_mm": 1e3 * math.sqrt(err2 / cycles)}
+            "com_rms_mm": 1e3 * math.sqrt(err2 / cycles), "predicted_pct": predicted}
 
 
 def summarize(samples: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
@@ -99,6 +104,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="solver names (default: quadprog, proxsuite, daqp if installed)")
     parser.add_argument("--formulations", nargs="*", default=["reduced", "full"])
     parser.add_argument("--cycles", type=int, default=2000)
+    parser.add_argument("--predict", nargs="*", default=["on"], choices=["on", "off"],
+                        help="solve on the predicted active set first (WOCRA; default on)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
     installed = available_solvers()
@@ -107,27 +114,38 @@ def main(argv: list[str] | None = None) -> int:
     for controller in args.controllers:
         for solver in solvers:
             for formulation in args.formulations:
-                out = run(controller, solver, formulation, args.cycles)
-                results[f"{controller}/{solver}/{formulation}"] = {
-                    **summarize(out["samples"]),
-                    "fallbacks": out["fallbacks"],
-                    "com_rms_mm": out["com_rms_mm"],
-                }
+                for predict in args.predict:
+                    out = run(controller, solver, formulation, args.cycles,
+                              predict=predict == "on")
+                    name = f"{controller}/{solver}/{formulation}"
+                    if len(args.predict) > 1 or predict == "off":
+                        name += f"/predict-{predict}"
+                    results[name] = {
+                        **summarize(out["samples"]),
+                        "fallbacks": out["fallbacks"],
+                        "com_rms_mm": out["com_rms_mm"],
+                        "predicted_pct": out["predicted_pct"],
+                    }
     if args.json:
         json.dump({"cycles": args.cycles, "configurations": results}, sys.stdout, indent=1)
         print()
         return 0
     base = next(iter(results.values()))["cycle"]["median_us"]
-    head = f"{'configuration':<28}" + "".join(f"{p + ' med/p95':>18}" for p in PHASES)
-    print(f"iCub standing, {args.cycles} cycles, microseconds; ratio = cycle median / first row")
-    print(head + f"{'ratio':>8}{'CoM rms mm':>12}{'fallbacks':>10}  levels med/p95")
+    width = max(28, *(len(name) + 1 for name in results))
+    head = f"{'configuration':<{width}}" + "".join(f"{p + ' med/p95':>18}" for p in PHASES)
+    print(f"iCub standing, {args.cycles} cycles, microseconds; ratio = cycle median / first row;"
+          " predicted = cycles answered by the predicted active set")
+    print(head + f"{'ratio':>8}{'CoM rms mm':>12}{'fallbacks':>10}{'predicted':>11}"
+          "  levels med/p95")
     for name, r in results.items():
         cells = "".join(f"{r[p]['median_us']:>10.0f} /{r[p]['p95_us']:>6.0f}" for p in PHASES)
         ratio = r["cycle"]["median_us"] / base
         lv = "  ".join(f"{k[5:]}: {r[k]['median_us']:.0f}/{r[k]['p95_us']:.0f}"
                        for k in r if k.startswith("level"))
-        print(f"{name:<28}{cells}{ratio:>8.2f}{r['com_rms_mm']:>12.2f}{r['fallbacks']:>10d}"
-              f"  {lv}")
+        pred = r["predicted_pct"]
+        pred_txt = f"{pred:.1f} %" if pred == pred else "-"
+        print(f"{name:<{width}}{cells}{ratio:>8.2f}{r['com_rms_mm']:>12.2f}"
+              f"{r['fallbacks']:>10d}{pred_txt:>11}  {lv}")
     return 0
 
 

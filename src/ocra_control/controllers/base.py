@@ -64,7 +64,8 @@ __all__ = ["WholeBodyController"]
 _DEFAULT_REG = {"dv": 1e-6, "tau": 1e-6, "f": 1e-5}
 
 
-def _get_solver(name: str, options: Mapping[str, Any] | None, screen: bool = True) -> Any:
+def _get_solver(name: str, options: Mapping[str, Any] | None, screen: bool = True,
+                predict: bool = True) -> Any:
     """A solver for the control loop.
 
     Unless told otherwise it skips the solver layer's screening of the problem data: every
@@ -77,7 +78,7 @@ def _get_solver(name: str, options: Mapping[str, Any] | None, screen: bool = Tru
     opts = {"check_inputs": False}
     opts.update(options or {})
     solver = get_solver(name, **opts)
-    return WorkingSetSolver(solver) if screen else solver
+    return WorkingSetSolver(solver, predict=predict) if screen else solver
 
 
 class WholeBodyController(abc.ABC):
@@ -97,6 +98,9 @@ class WholeBodyController(abc.ABC):
         screen_inequalities: solve with the inequality rows active at the last cycle and
             verify the others (exact, see :class:`ocra_optim.WorkingSetSolver`); much
             cheaper when few of the many friction and limit rows are active.
+        predict_active_set: with screening, first solve the QP directly on the previous
+            cycle's active set and keep the answer only if it is the optimum (KKT checked,
+            exact); the backend then runs only in cycles where the active set changes.
     """
 
     def __init__(
@@ -113,6 +117,7 @@ class WholeBodyController(abc.ABC):
         regularization: Mapping[str, float] | None = None,
         solver_options: Mapping[str, Any] | None = None,
         screen_inequalities: bool = True,
+        predict_active_set: bool = True,
     ) -> None:
         if not isinstance(model, RobotModel):
             raise ModelError(f"expected a RobotModel, got {type(model).__name__}")
@@ -135,8 +140,10 @@ class WholeBodyController(abc.ABC):
             self.regularization[key] = float(value)
         self._solver_options = dict(solver_options or {})
         self.screen_inequalities = bool(screen_inequalities)
+        self.predict_active_set = bool(predict_active_set)
         self.solver_name = solver
-        self.solver = _get_solver(solver, self._solver_options, self.screen_inequalities)
+        self.solver = _get_solver(solver, self._solver_options, self.screen_inequalities,
+                                  self.predict_active_set)
         self._accel_bounds = AccelerationBounds(model.na)
         self._tasks: dict[str, Task] = {}
         self._dirty = True
@@ -159,7 +166,8 @@ class WholeBodyController(abc.ABC):
 
     def set_solver(self, name: str, **options: Any) -> None:
         """Switch the QP backend by name (options as for :func:`ocra_optim.get_solver`)."""
-        self.solver = _get_solver(name, options, self.screen_inequalities)
+        self.solver = _get_solver(name, options, self.screen_inequalities,
+                                  self.predict_active_set)
         self.solver_name = name
         self._solver_options = dict(options)
         self._solvers_changed()
