@@ -16,9 +16,16 @@ from .prioritization import (
 )
 from .problem import QPProblem
 from .solution import QPSolution, SolveStatus
-from .solvers import QPSolver, WorkingSetSolver, available_solvers, get_solver
+from .solvers import (
+    ActiveSetPredictor,
+    QPSolver,
+    WorkingSetSolver,
+    available_solvers,
+    get_solver,
+)
 
 __all__ = [
+    "ActiveSetPredictor",
     "BlockMap",
     "GeneralizedHierarchicalStrategy",
     "HierarchicalStrategy",

@@ -232,5 +232,5 @@ def test_a_degenerate_active_set_is_held_by_its_independent_part() -> None:
             assert sol.ok, sol.message
             np.testing.assert_allclose(sol.x, 0.0, atol=1e-9)
             assert ws.stage == ("subset" if cycle == 0 else "predicted"), backend
-        held_rows = ws._held[0]
+        held_rows = ws.predictor.held[0]
         assert 0 < held_rows.shape[0] <= 3  # independent: at most 3 rows on 3 unknowns

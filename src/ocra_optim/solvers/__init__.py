@@ -14,10 +14,12 @@ import importlib
 from typing import Any
 
 from .base import QPSolver, screen_problem
+from .prediction import ActiveSetPredictor
 from .registry import available_solvers, get_solver
 from .working_set import WorkingSetSolver
 
 __all__ = [
+    "ActiveSetPredictor",
     "DaqpSolver",
     "ProxsuiteSolver",
     "QPSolver",

@@ -1,0 +1,207 @@
+"""Solve a QP on the active set of the previous solution, and accept only the optimum.
+
+From one control cycle to the next a whole-body QP changes a little and its active set
+(which inequality rows and bounds hold with equality) almost never does. An
+:class:`ActiveSetPredictor` remembers the active set of the last solution it saw and, given
+the next problem, holds those rows and bounds as equalities and solves the
+equality-constrained QP directly (:func:`~ocra_optim.solvers.kkt.solve_on_active_set`: one
+Cholesky factorisation of ``H``, no backend). It returns the answer only if the KKT
+conditions of the *whole* problem hold:
+
+* every row and bound that is not held is satisfied (to ``tol``), and so are the
+  equalities;
+* the multiplier of every held row or bound has the sign of an active inequality
+  (``lambda >= -dual_tol`` at an upper side, ``<= dual_tol`` at a lower side);
+* stationarity holds by construction.
+
+For a convex QP these conditions characterise the minimiser: an accepted prediction is the
+solution any backend would return, not an approximation.
+
+Which rows are held. After an accepted prediction, the same rows. After a solution found
+otherwise (a backend, another method), :meth:`ActiveSetPredictor.adopt` takes the rows and
+bounds with zero slack at it and keeps a linearly independent subset that carries the
+multipliers: a contact point without force has all its friction rows active (four or five
+rows on three unknowns), and holding them all would make the prediction singular. The
+multipliers solve ``H x + g + A^T mu + sum_i s_i lambda_i c_i = 0`` with ``lambda >= 0``
+over the candidates (``s_i`` their sides); a nonnegative least-squares solution (Lawson and
+Hanson) has a linearly independent support, which is the set held.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.optimize import nnls
+
+from ..problem import QPProblem
+from ..solution import QPSolution, SolveStatus
+from .kkt import OK, check_solution, solve_on_active_set
+
+__all__ = ["ActiveSetPredictor"]
+
+_NO_ROWS = np.zeros(0, dtype=np.intp)
+_NONE = np.zeros(0)  # "no such bounds" for the kernels
+
+#: An active set: rows of C, their sides, bounds of x, their sides (+1 upper, -1 lower,
+#: 0 for a row or bound whose two sides are equal).
+ActiveSet = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+class _Activity:
+    """Output buffers of one check: slacks, active rows and bounds with their sides."""
+
+    __slots__ = ("bound_side", "bounds", "n_act", "n_bact", "n_near", "near", "row_side",
+                 "rows", "slack")
+
+    def __init__(self, n: int, m: int) -> None:
+        self.slack = np.zeros(m)
+        self.rows = np.zeros(m, dtype=np.intp)
+        self.row_side = np.zeros(m)
+        self.bounds = np.zeros(n, dtype=np.intp)
+        self.bound_side = np.zeros(n)
+        self.near = np.zeros(m, dtype=np.intp)
+        self.n_act = self.n_bact = self.n_near = 0
+
+    def outputs(self) -> tuple[np.ndarray, ...]:
+        return (self.slack, self.rows, self.row_side, self.bounds, self.bound_side, self.near)
+
+
+class ActiveSetPredictor:
+    """Remembers the last solution's active set and solves the next QP on it.
+
+    Args:
+        tol: violation accepted on a row, bound or equality that is not held.
+        dual_tol: a held multiplier may have the wrong sign by this much.
+        active_tol: a row or bound whose slack is below this is active.
+        margin: rows whose slack is below this are *near* (:meth:`near_rows`).
+    """
+
+    def __init__(self, *, tol: float = 1e-9, dual_tol: float = 1e-9,
+                 active_tol: float = 1e-8, margin: float = 1e-3) -> None:
+        self.tol = float(tol)
+        self.dual_tol = float(dual_tol)
+        self.active_tol = float(active_tol)
+        self.margin = float(margin)
+        self._size = (-1, -1)
+        self._key: tuple[int, int, int, bool] = (-1, -1, -1, False)
+        # two activity buffers: the last solution's and the one being checked
+        self._last = _Activity(0, 0)
+        self._next = _Activity(0, 0)
+        self._L = np.zeros((0, 0))
+        self._known = False  # _last belongs to a solution of the current structure
+        self.held: ActiveSet | None = None  # what the next prediction holds
+
+    def reset(self) -> None:
+        """Forget the last solution."""
+        self._known = False
+        self.held = None
+
+    def _prepare(self, p: QPProblem) -> None:
+        """Buffers for ``p``'s sizes; a new structure forgets the last solution."""
+        n, m = p.n, p.n_in
+        if self._size != (n, m):
+            self._size = (n, m)
+            self._last, self._next = _Activity(n, m), _Activity(n, m)
+            self._L = np.zeros((n, n))
+            self.reset()
+        key = (n, p.n_eq, m, p.lb is not None or p.ub is not None)
+        if self._key != key:
+            self._key = key
+            self.reset()
+
+    # ------------------------------------------------------------------ predict
+    def solve(self, p: QPProblem) -> QPSolution | None:
+        """The minimiser of ``p`` on the held active set, or None when that is not the
+        optimum (or nothing is held yet)."""
+        self._prepare(p)
+        held = self.held
+        if held is None:
+            return None
+        t0 = time.perf_counter()
+        act = self._next
+        x = np.empty(p.n)
+        code, residual, objective, act.n_act, act.n_bact, act.n_near = solve_on_active_set(
+            p.H, p.g, p.A, p.b, p.C, p.l, p.u,
+            p.lb if p.lb is not None else _NONE, p.ub if p.ub is not None else _NONE,
+            *held, self.tol, self.dual_tol, self.active_tol, self.margin, self._L, x,
+            *act.outputs(),
+        )
+        if code != OK:
+            return None
+        self.accept()  # the same rows stay held
+        return QPSolution(x, SolveStatus.SOLVED, 0, residual, time.perf_counter() - t0,
+                          objective)
+
+    # ------------------------------------------------------------------ learn
+    def check(self, p: QPProblem, x: np.ndarray) -> tuple[float, float, float]:
+        """Slacks and activity of ``x`` (into a buffer that :meth:`accept` adopts).
+
+        Returns ``(smallest row slack, smallest bound slack, largest equality residual)``;
+        the slacks are ``inf`` when there is nothing to check, NaN propagates.
+        """
+        self._prepare(p)
+        act = self._next
+        lb = p.lb if p.lb is not None else _NONE
+        ub = p.ub if p.ub is not None else _NONE
+        worst, worst_b, residual, act.n_act, act.n_bact, act.n_near = check_solution(
+            p.C, p.l, p.u, lb, ub, p.A, p.b, x, self.active_tol, self.margin, *act.outputs()
+        )
+        return worst, worst_b, residual
+
+    def accept(self) -> None:
+        """The activity of the last :meth:`check` becomes that of the last solution."""
+        self._last, self._next = self._next, self._last
+        self._known = True
+
+    def slack(self) -> np.ndarray:
+        """Row slacks of the last :meth:`check` (a buffer, overwritten by the next)."""
+        return self._next.slack
+
+    def near_rows(self) -> np.ndarray:
+        """Rows of ``C`` nearly active (slack below ``margin``) at the last solution."""
+        last = self._last
+        return last.near[: last.n_near].copy() if self._known else _NO_ROWS
+
+    def adopt(self, p: QPProblem, x: np.ndarray) -> None:
+        """Learn from ``x``, a minimiser of ``p`` found by other means, after
+        :meth:`check` at ``x`` and :meth:`accept`: the next prediction holds the independent
+        part of its active set (see the module documentation)."""
+        last = self._last
+        rows, row_side = last.rows[: last.n_act], last.row_side[: last.n_act]
+        bounds, bound_side = last.bounds[: last.n_bact], last.bound_side[: last.n_bact]
+        self.held = _independent(p, x, rows, row_side, bounds, bound_side)
+
+
+def _independent(
+    p: QPProblem, x: np.ndarray, rows: np.ndarray, row_side: np.ndarray,
+    bounds: np.ndarray, bound_side: np.ndarray,
+) -> ActiveSet:
+    """The support of a nonnegative least-squares solution for the multipliers at ``x``."""
+    k_r, k_b = rows.shape[0], bounds.shape[0]
+    if k_r + k_b == 0:
+        return (_NO_ROWS, _NONE, _NO_ROWS, _NONE)
+    n, n_eq = p.n, p.n_eq
+    # columns: +-A^T (free multipliers), then each candidate toward its side (both
+    # directions for a row whose two sides are equal)
+    two_r, two_b = row_side == 0.0, bound_side == 0.0
+    n2r, n2b = int(two_r.sum()), int(two_b.sum())
+    E = np.zeros((n, k_b))
+    E[bounds, np.arange(k_b)] = np.where(two_b, 1.0, bound_side)
+    M = np.concatenate((p.A.T, -p.A.T, p.C[rows].T * np.where(two_r, 1.0, row_side),
+                        -p.C[rows[two_r]].T, E, -E[:, two_b]), axis=1)
+    gradient = p.H.dot(x)
+    gradient += p.g
+    try:
+        z, _ = nnls(M, -gradient, maxiter=10 * M.shape[1])
+    except Exception:  # no NNLS solution: hold every candidate, the next check decides
+        return (rows.copy(), row_side.copy(), bounds.copy(), bound_side.copy())
+    j = 2 * n_eq
+    on_r = z[j : j + k_r] > 0.0
+    j += k_r
+    on_r[two_r] |= z[j : j + n2r] > 0.0
+    j += n2r
+    on_b = z[j : j + k_b] > 0.0
+    j += k_b
+    on_b[two_b] |= z[j : j + n2b] > 0.0
+    return (rows[on_r], row_side[on_r], bounds[on_b], bound_side[on_b])
