@@ -81,8 +81,9 @@ def run(controller: str, solver: str, formulation: str, cycles: int,
         err2 += float(np.sum((model.com - com.desired_position) ** 2))
         v = v + result.dv * dt
         q = pin.integrate(model.model, q, v * dt)
-    stages = getattr(ctrl.solver, "stages", None)  # the weighted controller's solver
-    used = sum(stages.values()) if stages else 0  # hierarchical cascades have their own
+    strategy = getattr(ctrl, "strategy", None)  # cascades count their own predictions
+    stages = getattr(strategy, "methods", None) if strategy is not None else ctrl.solver.stages
+    used = sum(stages.values()) if stages else 0
     predicted = 100.0 * stages["predicted"] / used if used else float("nan")
     return {"samples": {**samples, **dict(sorted(levels.items()))}, "fallbacks": fallbacks,
             "com_rms_mm": 1e3 * math.sqrt(err2 / cycles), "predicted_pct": predicted}

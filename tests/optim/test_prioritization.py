@@ -265,3 +265,51 @@ def test_problem_shapes_are_checked():
         PrioritizedProblem(base, np.zeros((2, 4)), np.zeros(2), np.ones(2))
     with pytest.raises(ShapeError, match="w"):
         PrioritizedProblem(base, np.zeros((2, 3)), np.zeros(2), np.ones(3))
+
+
+# ---------------------------------------------------------------- the predicted cascade
+@pytest.mark.parametrize("seed", range(8))
+def test_the_predicted_cascade_is_the_nullspace_cascade(seed):
+    """Second call: every level solved on its predicted active set, with the higher levels'
+    task values held as equalities; the same solution as the nullspace cascade, also after
+    the problem moved a little (the next control cycle)."""
+    problem, levels = random_problem(seed, n=20)
+    strategy = HierarchicalStrategy()
+    first = strategy.solve(problem, levels)
+    assert first.ok and strategy.method == "nullspace"
+    again = strategy.solve(problem, levels)
+    assert again.ok and strategy.method == "predicted"
+    np.testing.assert_allclose(again.x, first.x, atol=1e-8)
+    np.testing.assert_allclose(again.residuals, first.residuals, atol=1e-8)
+    rng = np.random.default_rng(seed)
+    reference = HierarchicalStrategy(predict=False)
+    for _ in range(5):
+        problem.r += 1e-3 * rng.normal(size=problem.m)
+        problem.base.g += 1e-9 * rng.normal(size=problem.n)
+        sol = strategy.solve(problem, levels)
+        ref = reference.solve(problem, levels)
+        assert sol.ok and ref.ok
+        np.testing.assert_allclose(sol.x, ref.x, atol=1e-7)
+        np.testing.assert_allclose(sol.residuals, ref.residuals, atol=1e-8)
+        assert sol.primal_residual < 1e-8
+    assert strategy.methods["predicted"] >= 3
+
+
+def test_a_rank_deficient_level_falls_back_to_the_nullspace_cascade():
+    """Held rows that are linearly dependent cannot be held as equalities: the nullspace
+    cascade answers, and the predicted one pauses instead of failing every call."""
+    rng = np.random.default_rng(3)
+    n = 10
+    base = QPProblem(H=1e-6 * np.eye(n), g=np.zeros(n))
+    a, b = rng.normal(size=n), rng.normal(size=n)
+    A = np.vstack([a, a, 2 * a, b, rng.normal(size=n)])
+    problem = PrioritizedProblem(base, A, np.array([1.0, 3.0, 2.0, 5.0, 0.0]), np.ones(5))
+    levels = [slice(0, 3), slice(3, 4), slice(4, 5)]
+    strategy = HierarchicalStrategy()
+    ref = HierarchicalStrategy(predict=False).solve(problem, levels)
+    for _ in range(6):
+        sol = strategy.solve(problem, levels)
+        assert sol.ok
+        np.testing.assert_allclose(sol.x, ref.x, atol=1e-8)
+    assert strategy.methods["predicted"] == 0
+    assert strategy._next_pause >= 4  # the pauses grew after the structural failures

@@ -112,6 +112,11 @@ class CascadeController(TransitionsMixin, WholeBodyController):
         return self._strategies[slot]
 
     @property
+    def strategy(self) -> PrioritizationStrategy:
+        """The strategy that solves the live task configuration."""
+        return self._strategy_for_slot(0)
+
+    @property
     def fast_path(self) -> bool:
         """Whether stages try their unconstrained minimiser before the QP backend."""
         return self._fast_path
@@ -308,7 +313,8 @@ class HocraController(CascadeController):
     """
 
     def _new_strategy(self, **options: Any) -> PrioritizationStrategy:
-        return HierarchicalStrategy(self.solver_name, **options)
+        return HierarchicalStrategy(self.solver_name, predict=self.predict_active_set,
+                                    **options)
 
     def _priority_order(self, cost_tasks: list[Task]) -> list[Task]:
         return sorted(cost_tasks, key=lambda t: t.level)  # stable: insertion order within

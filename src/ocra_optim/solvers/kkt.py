@@ -18,11 +18,14 @@ predicted bounds) by the range-space method::
     (Y^T Y) lambda = Y^T w - e                (k x k, positive definite: Cholesky again)
     x = L^-T (w - Y lambda)
 
-so that ``H x + g + G^T lambda = 0`` and ``G x = e``. It then checks the other KKT
-conditions of the whole problem: the multiplier of every predicted row has the sign of an
-active inequality (``lambda >= 0`` at an upper side, ``<= 0`` at a lower side, up to
-``dual_tol``), and every other row and bound holds (to ``tol``). For a convex QP these
-conditions characterise the minimiser.
+so that ``H x + g + G^T lambda = 0`` and ``G x = e``, followed by one step of iterative
+refinement with the same factors (the range-space method loses accuracy when ``H`` is
+ill-conditioned, as a regularisation of 1e-6 makes it; one step recovers it). It then
+checks the other KKT conditions of the whole problem: the multiplier of every predicted row
+has the sign of an active inequality (``lambda >= 0`` at an upper side, ``<= 0`` at a lower
+side, up to ``dual_tol``), and every other row and bound holds (to ``tol``, or ``tol``
+relative to the side's value when that is larger than 1: rounding grows with the numbers).
+For a convex QP these conditions characterise the minimiser.
 
 The kernels are plain loops compiled by numba on first use (cached on disk); they allocate
 nothing per call but the small ``k x n`` work arrays. ``fastmath`` is limited to
@@ -166,6 +169,57 @@ def _backward(L: np.ndarray, z: np.ndarray) -> None:
 
 
 @njit(cache=True, fastmath=_FAST)
+def _within_scaled(
+    C: np.ndarray, l: np.ndarray, u: np.ndarray, lb: np.ndarray, ub: np.ndarray,
+    A: np.ndarray, b: np.ndarray, x: np.ndarray, tol: float,
+) -> bool:
+    """Whether every row side, bound and equality holds to ``tol`` relative to its value
+    (``tol max(1, |value|)``): rounding in ``u - C x`` or ``A x - b`` grows with the size of
+    the numbers, so a held equality whose value is large cannot be met to an absolute
+    ``tol``. Only called when the absolute test failed; NaN fails."""
+    n = x.shape[0]
+    for i in range(C.shape[0]):
+        s = 0.0
+        for j in range(n):
+            s += C[i, j] * x[j]
+        if l[i] > -math.inf and not s - l[i] >= -tol * max(1.0, abs(l[i])):
+            return False
+        if u[i] < math.inf and not u[i] - s >= -tol * max(1.0, abs(u[i])):
+            return False
+        if s != s:
+            return False
+    has_lb = lb.shape[0] > 0
+    has_ub = ub.shape[0] > 0
+    for j in range(n):
+        if has_lb and lb[j] > -math.inf and not x[j] - lb[j] >= -tol * max(1.0, abs(lb[j])):
+            return False
+        if has_ub and ub[j] < math.inf and not ub[j] - x[j] >= -tol * max(1.0, abs(ub[j])):
+            return False
+        if x[j] != x[j]:
+            return False
+    for i in range(A.shape[0]):
+        s = -b[i]
+        for j in range(n):
+            s += A[i, j] * x[j]
+        if not abs(s) <= tol * max(1.0, abs(b[i])):
+            return False
+    return True
+
+
+@njit(cache=True, fastmath=_FAST)
+def _primal(L: np.ndarray, Yt: np.ndarray, w: np.ndarray, lam: np.ndarray,
+            x: np.ndarray) -> None:
+    """``x = L^-T (w - Y lambda)``."""
+    for i in range(x.shape[0]):
+        x[i] = w[i]
+    for r in range(lam.shape[0]):
+        lr = lam[r]
+        for p in range(x.shape[0]):
+            x[p] -= Yt[r, p] * lr
+    _backward(L, x)
+
+
+@njit(cache=True, fastmath=_FAST)
 def solve_on_active_set(
     H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray,
     C: np.ndarray, l: np.ndarray, u: np.ndarray,
@@ -233,25 +287,64 @@ def solve_on_active_set(
         return DEPENDENT_ROWS, 0.0, 0.0, 0, 0, 0
     _forward(S, lam)
     _backward(S, lam)
+    # x = L^-T (w - Y lambda)
+    _primal(L, Yt, w, lam, x)
+    # one step of iterative refinement with the same factors: the correction solves the
+    # KKT system for the residuals r1 = -(g + H x + G^T lambda), r2 = e - G x (it brings the
+    # residuals back to rounding level when H or G H^-1 G^T is ill-conditioned)
+    r1 = np.empty(n)
+    for i in range(n):
+        s = -g[i]
+        for p in range(n):
+            s -= H[i, p] * x[p]
+        r1[i] = s
+    r2 = e.copy()
+    for r in range(k):
+        lr = lam[r]
+        if r < n_eq:
+            t = 0.0
+            for p in range(n):
+                t += A[r, p] * x[p]
+                r1[p] -= A[r, p] * lr
+        elif r < n_eq + k_in:
+            i = rows[r - n_eq]
+            t = 0.0
+            for p in range(n):
+                t += C[i, p] * x[p]
+                r1[p] -= C[i, p] * lr
+        else:
+            j = bounds[r - n_eq - k_in]
+            t = x[j]
+            r1[j] -= lr
+        r2[r] -= t
+    _forward(L, r1)
+    dlam = np.empty(k)
+    for r in range(k):
+        s = -r2[r]
+        for p in range(n):
+            s += Yt[r, p] * r1[p]
+        dlam[r] = s
+    _forward(S, dlam)
+    _backward(S, dlam)
+    dx = np.empty(n)
+    _primal(L, Yt, r1, dlam, dx)
+    for i in range(n):
+        x[i] += dx[i]
+    for r in range(k):
+        lam[r] += dlam[r]
     for r in range(n_eq, n_eq + k_in):
         if row_side[r - n_eq] * lam[r] < -dual_tol:
             return WRONG_SIGN, 0.0, 0.0, 0, 0, 0
     for r in range(n_eq + k_in, k):
         if bound_side[r - n_eq - k_in] * lam[r] < -dual_tol:
             return WRONG_SIGN, 0.0, 0.0, 0, 0, 0
-    # x = L^-T (w - Y lambda)
-    for i in range(n):
-        x[i] = w[i]
-    for r in range(k):
-        lr = lam[r]
-        for p in range(n):
-            x[p] -= Yt[r, p] * lr
-    _backward(L, x)
     worst, worst_b, residual, n_act, n_bact, n_near = check_solution(
         C, l, u, lb, ub, A, b, x, active_tol, margin,
         slack, act_rows, act_side, act_bounds, act_bound_side, near_rows,
     )
-    if not (worst >= -tol and worst_b >= -tol and residual <= tol):
+    if not (worst >= -tol and worst_b >= -tol and residual <= tol) and not _within_scaled(
+        C, l, u, lb, ub, A, b, x, tol
+    ):
         return VIOLATED, 0.0, 0.0, 0, 0, 0
     # 0.5 x^T H x + g^T x, with H x = -(g + G^T lambda) and G x = e
     objective = 0.0

@@ -91,6 +91,9 @@ class ActiveSetPredictor:
         self._L = np.zeros((0, 0))
         self._known = False  # _last belongs to a solution of the current structure
         self.held: ActiveSet | None = None  # what the next prediction holds
+        #: why the last :meth:`solve` returned None (a code of :mod:`.kkt`; -1: nothing
+        #: was held), or :data:`~ocra_optim.solvers.kkt.OK`
+        self.last_code = -1
 
     def reset(self) -> None:
         """Forget the last solution."""
@@ -117,6 +120,7 @@ class ActiveSetPredictor:
         self._prepare(p)
         held = self.held
         if held is None:
+            self.last_code = -1
             return None
         t0 = time.perf_counter()
         act = self._next
@@ -127,6 +131,7 @@ class ActiveSetPredictor:
             *held, self.tol, self.dual_tol, self.active_tol, self.margin, self._L, x,
             *act.outputs(),
         )
+        self.last_code = code
         if code != OK:
             return None
         self.accept()  # the same rows stay held
