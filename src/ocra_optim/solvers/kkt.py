@@ -18,9 +18,10 @@ predicted bounds) by the range-space method::
     (Y^T Y) lambda = Y^T w - e                (k x k, positive definite: Cholesky again)
     x = L^-T (w - Y lambda)
 
-so that ``H x + g + G^T lambda = 0`` and ``G x = e``, followed by one step of iterative
-refinement with the same factors (the range-space method loses accuracy when ``H`` is
-ill-conditioned, as a regularisation of 1e-6 makes it; one step recovers it). It then
+so that ``H x + g + G^T lambda = 0`` and ``G x = e``; when that answer misses the tolerances
+below, up to two steps of iterative refinement with the same factors follow (the
+range-space method loses accuracy when ``H`` is ill-conditioned, as a regularisation of
+1e-6 makes it; refinement recovers it). It then
 checks the other KKT conditions of the whole problem: the multiplier of every predicted row
 has the sign of an active inequality (``lambda >= 0`` at an upper side, ``<= 0`` at a lower
 side, up to ``dual_tol``), and every other row and bound holds (to ``tol``, or ``tol``
@@ -52,6 +53,9 @@ NOT_POSITIVE_DEFINITE = 3  # H is not (numerically) positive definite
 DEPENDENT_ROWS = 4  # the active rows are linearly dependent (G H^-1 G^T singular)
 WRONG_SIGN = 5  # a multiplier of a predicted row has the sign of an inactive one
 VIOLATED = 6  # another row, a bound or an equality does not hold at x
+
+#: Steps of iterative refinement tried when an answer misses the tolerances.
+_REFINEMENTS = 2
 
 
 @njit(cache=True, fastmath=_FAST)
@@ -207,6 +211,61 @@ def _within_scaled(
 
 
 @njit(cache=True, fastmath=_FAST)
+def _refine(
+    H: np.ndarray, g: np.ndarray, A: np.ndarray, C: np.ndarray, rows: np.ndarray,
+    bounds: np.ndarray, e: np.ndarray, L: np.ndarray, Yt: np.ndarray, S: np.ndarray,
+    x: np.ndarray, lam: np.ndarray,
+) -> None:
+    """One step of iterative refinement of ``(x, lambda)`` with the factors ``L`` (of
+    ``H``), ``Yt`` (``(L^-1 G^T)^T``) and ``S`` (of ``Y^T Y``): the correction solves the KKT
+    system for the residuals ``r1 = -(g + H x + G^T lambda)``, ``r2 = e - G x``."""
+    n = x.shape[0]
+    k = lam.shape[0]
+    n_eq = A.shape[0]
+    k_in = rows.shape[0]
+    r1 = np.empty(n)
+    for i in range(n):
+        s = -g[i]
+        for p in range(n):
+            s -= H[i, p] * x[p]
+        r1[i] = s
+    r2 = e.copy()
+    for r in range(k):
+        lr = lam[r]
+        if r < n_eq:
+            t = 0.0
+            for p in range(n):
+                t += A[r, p] * x[p]
+                r1[p] -= A[r, p] * lr
+        elif r < n_eq + k_in:
+            i = rows[r - n_eq]
+            t = 0.0
+            for p in range(n):
+                t += C[i, p] * x[p]
+                r1[p] -= C[i, p] * lr
+        else:
+            j = bounds[r - n_eq - k_in]
+            t = x[j]
+            r1[j] -= lr
+        r2[r] -= t
+    _forward(L, r1)
+    dlam = np.empty(k)
+    for r in range(k):
+        s = -r2[r]
+        for p in range(n):
+            s += Yt[r, p] * r1[p]
+        dlam[r] = s
+    _forward(S, dlam)
+    _backward(S, dlam)
+    dx = np.empty(n)
+    _primal(L, Yt, r1, dlam, dx)
+    for i in range(n):
+        x[i] += dx[i]
+    for r in range(k):
+        lam[r] += dlam[r]
+
+
+@njit(cache=True, fastmath=_FAST)
 def _primal(L: np.ndarray, Yt: np.ndarray, w: np.ndarray, lam: np.ndarray,
             x: np.ndarray) -> None:
     """``x = L^-T (w - Y lambda)``."""
@@ -289,63 +348,26 @@ def solve_on_active_set(
     _backward(S, lam)
     # x = L^-T (w - Y lambda)
     _primal(L, Yt, w, lam, x)
-    # one step of iterative refinement with the same factors: the correction solves the
-    # KKT system for the residuals r1 = -(g + H x + G^T lambda), r2 = e - G x (it brings the
-    # residuals back to rounding level when H or G H^-1 G^T is ill-conditioned)
-    r1 = np.empty(n)
-    for i in range(n):
-        s = -g[i]
-        for p in range(n):
-            s -= H[i, p] * x[p]
-        r1[i] = s
-    r2 = e.copy()
-    for r in range(k):
-        lr = lam[r]
-        if r < n_eq:
-            t = 0.0
-            for p in range(n):
-                t += A[r, p] * x[p]
-                r1[p] -= A[r, p] * lr
-        elif r < n_eq + k_in:
-            i = rows[r - n_eq]
-            t = 0.0
-            for p in range(n):
-                t += C[i, p] * x[p]
-                r1[p] -= C[i, p] * lr
-        else:
-            j = bounds[r - n_eq - k_in]
-            t = x[j]
-            r1[j] -= lr
-        r2[r] -= t
-    _forward(L, r1)
-    dlam = np.empty(k)
-    for r in range(k):
-        s = -r2[r]
-        for p in range(n):
-            s += Yt[r, p] * r1[p]
-        dlam[r] = s
-    _forward(S, dlam)
-    _backward(S, dlam)
-    dx = np.empty(n)
-    _primal(L, Yt, r1, dlam, dx)
-    for i in range(n):
-        x[i] += dx[i]
-    for r in range(k):
-        lam[r] += dlam[r]
+    for attempt in range(_REFINEMENTS + 1):
+        worst, worst_b, residual, n_act, n_bact, n_near = check_solution(
+            C, l, u, lb, ub, A, b, x, active_tol, margin,
+            slack, act_rows, act_side, act_bounds, act_bound_side, near_rows,
+        )
+        if (worst >= -tol and worst_b >= -tol and residual <= tol) or _within_scaled(
+            C, l, u, lb, ub, A, b, x, tol
+        ):
+            break
+        if attempt == _REFINEMENTS:
+            return VIOLATED, 0.0, 0.0, 0, 0, 0
+        # a step of iterative refinement with the same factors (the range-space method
+        # loses accuracy when H or G H^-1 G^T is ill-conditioned)
+        _refine(H, g, A, C, rows, bounds, e, L, Yt, S, x, lam)
     for r in range(n_eq, n_eq + k_in):
         if row_side[r - n_eq] * lam[r] < -dual_tol:
             return WRONG_SIGN, 0.0, 0.0, 0, 0, 0
     for r in range(n_eq + k_in, k):
         if bound_side[r - n_eq - k_in] * lam[r] < -dual_tol:
             return WRONG_SIGN, 0.0, 0.0, 0, 0, 0
-    worst, worst_b, residual, n_act, n_bact, n_near = check_solution(
-        C, l, u, lb, ub, A, b, x, active_tol, margin,
-        slack, act_rows, act_side, act_bounds, act_bound_side, near_rows,
-    )
-    if not (worst >= -tol and worst_b >= -tol and residual <= tol) and not _within_scaled(
-        C, l, u, lb, ub, A, b, x, tol
-    ):
-        return VIOLATED, 0.0, 0.0, 0, 0, 0
     # 0.5 x^T H x + g^T x, with H x = -(g + G^T lambda) and G x = e
     objective = 0.0
     for i in range(n):
