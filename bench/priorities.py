@@ -19,8 +19,10 @@ and ``ratio``, the cycle median over the weighted controller's in the same run. 
 * ``hocra``: :class:`HocraController`, three levels;
 * ``hybrid``: :class:`HybridController`, the same three levels as coefficients (binary);
 * ``hybrid-soft``: the hybrid with ``alpha(hands, posture) = 0.5`` (a stage per hand);
-* ``hocra-qp``: HOCRA with the unconstrained shortcut and the working set off (every level
-  a full QP), to show what they buy.
+* ``hocra-nullspace``: HOCRA without the predicted cascade (the nullspace cascade every
+  cycle), to show what the prediction buys;
+* ``hocra-qp``: the nullspace cascade with the unconstrained shortcut and the working set
+  off as well (every level a full QP), to show what they buy.
 
     python bench/priorities.py                 # table
     python bench/priorities.py --cycles 5000 --solver daqp
@@ -52,7 +54,7 @@ from cycle import summarize  # the same statistics as bench/cycle.py
 
 LEVELS = {"com": 0, "r_hand": 1, "l_hand": 1, "posture": 2, "torso": 2}
 PHASES = ("level0", "level1", "level2", "assembly", "solve", "cycle")
-CONFIGS = ("wocra", "hocra", "hybrid", "hybrid-soft", "hocra-qp")
+CONFIGS = ("wocra", "hocra", "hybrid", "hybrid-soft", "hocra-nullspace", "hocra-qp")
 
 
 def build(model, config: str, solver: str, formulation: str):
@@ -65,6 +67,7 @@ def build(model, config: str, solver: str, formulation: str):
     else:
         cls = HocraController
         kwargs["fast_path"] = kwargs["working_set"] = config != "hocra-qp"
+        kwargs["predict_active_set"] = config == "hocra"
     ctrl = build_standing_controller(model, cls, levels=None if config == "wocra" else LEVELS,
                                      **kwargs)
     if config == "hybrid-soft":
@@ -136,11 +139,11 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     print(f"iCub standing, {args.cycles} cycles, {args.solver}/{args.formulation}, "
           "microseconds (median / p95); ratio = cycle median / wocra's")
-    head = f"{'configuration':<13}" + "".join(f"{p:>15}" for p in PHASES)
+    head = f"{'configuration':<16}" + "".join(f"{p:>15}" for p in PHASES)
     print(head + f"{'ratio':>7}{'QPs/cyc':>8}{'CoM mm':>8}{'fallb.':>7}")
     for name, r in results.items():
         cells = "".join(f"{r[p]['median_us']:>8.0f} /{r[p]['p95_us']:>5.0f}" for p in PHASES)
-        print(f"{name:<13}{cells}{r['ratio']:>7.2f}{r['qp_stages_per_cycle']:>8.2f}"
+        print(f"{name:<16}{cells}{r['ratio']:>7.2f}{r['qp_stages_per_cycle']:>8.2f}"
               f"{r['com_rms_mm']:>8.2f}{r['fallbacks']:>7d}")
     return 0
 
