@@ -319,4 +319,4 @@ def test_a_rank_deficient_level_falls_back_to_the_nullspace_cascade():
         assert sol.ok
         np.testing.assert_allclose(sol.x, ref.x, atol=1e-8)
     assert strategy.methods["predicted"] == 0
-    assert strategy._next_pause >= 4  # the pauses grew after the structural failures
+    assert strategy.predicted._next_pause >= 4  # the pauses grew after the structural failures

@@ -105,7 +105,12 @@ class PrioritizationStrategy:
     def _finish(
         problem: PrioritizedProblem, x: np.ndarray, stages: list[StageReport],
         groups: Sequence[Rows], started: float, note: str = "",
+        primal_residual: float | None = None,
     ) -> PrioritizedSolution:
+        """The solution; ``primal_residual`` when the caller already knows it (a stage's
+        check covered every base constraint), else computed."""
+        if primal_residual is None:
+            primal_residual = problem.base.primal_residual(x)
         return PrioritizedSolution(
             x=x,
             status=SolveStatus.SOLVED,
@@ -113,7 +118,7 @@ class PrioritizationStrategy:
             stages=stages,
             residuals=problem.residual_norms(x, groups),
             iterations=sum(s.iterations for s in stages),
-            primal_residual=problem.base.primal_residual(x),
+            primal_residual=primal_residual,
             degraded=bool(note),
             seconds=time.perf_counter() - started,
         )

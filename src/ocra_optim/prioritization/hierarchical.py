@@ -51,19 +51,12 @@ from typing import Any
 
 import numpy as np
 
-from ..problem import QPProblem
-from ..solvers.kkt import DEPENDENT_ROWS, NOT_POSITIVE_DEFINITE, TOO_MANY_ROWS
-from ..solvers.prediction import ActiveSetPredictor
 from ._engine import reduced_cost
+from ._predicted import PredictedStages, held_rows, stage_problem
 from .base import PrioritizationStrategy
 from .problem import PrioritizedProblem, PrioritizedSolution, Rows, StageReport
 
 __all__ = ["HierarchicalStrategy"]
-
-#: Prediction failures that come from the problem's structure, not from a change of its
-#: active set: they would recur every cycle, so the predicted cascade pauses.
-_STRUCTURAL = frozenset({DEPENDENT_ROWS, NOT_POSITIVE_DEFINITE, TOO_MANY_ROWS})
-_MAX_PAUSE = 256
 
 
 class HierarchicalStrategy(PrioritizationStrategy):
@@ -81,18 +74,18 @@ class HierarchicalStrategy(PrioritizationStrategy):
                  **options: Any) -> None:
         super().__init__(solver, **options)
         self.predict = bool(predict)
-        self._predictors: list[ActiveSetPredictor] = []
-        self._pause = 0  # cycles left before the predicted cascade is tried again
-        self._next_pause = 1
+        self.predicted = PredictedStages(self.feas_tol)
         #: which cascade answered the last call: ``"predicted"`` or ``"nullspace"``
         self.method = ""
-        #: how many calls each cascade answered
-        self.methods = {"predicted": 0, "nullspace": 0}
+
+    @property
+    def methods(self) -> dict[str, int]:
+        """How many calls each cascade answered."""
+        return self.predicted.counts
 
     def reset(self) -> None:
         super().reset()
-        for predictor in self._predictors:
-            predictor.reset()
+        self.predicted.reset()
 
     def solve(
         self, problem: PrioritizedProblem, levels: Sequence[Rows],
@@ -106,98 +99,48 @@ class HierarchicalStrategy(PrioritizationStrategy):
         started = time.perf_counter()
         levels = list(levels) if len(levels) else [slice(0, 0)]
         names = list(labels) if labels is not None else [f"level {k}" for k in range(len(levels))]
-        if self.predict:
-            if self._pause:
-                self._pause -= 1
-            else:
-                solved = self._solve_predicted(problem, levels, names, started)
-                if solved is not None:
-                    self._next_pause = 1
-                    self.method = "predicted"
-                    self.methods["predicted"] += 1
-                    return solved
+        if self.predict and self.predicted.ready():
+            solved = self._solve_predicted(problem, levels, names, started)
+            if solved is not None:
+                self.method = "predicted"
+                self.predicted.answered(True)
+                return solved
         self.method = "nullspace"
-        self.methods["nullspace"] += 1
+        self.predicted.answered(False)
         return self._solve_nullspace(problem, levels, names, started)
 
     # ------------------------------------------------------------------ predicted cascade
-    def _level_problem(
-        self, problem: PrioritizedProblem, rows: Rows, held_A: list[np.ndarray],
-        held_b: list[np.ndarray],
-    ) -> tuple[QPProblem, np.ndarray, np.ndarray]:
-        """Level ``rows`` as one QP over ``x``: its cost plus the regularisation, the hard
-        constraints and the held task values as equalities. Also returns its rows ``A`` and
-        weights ``w``."""
-        base = problem.base
-        A, r, w = problem.A[rows], problem.r[rows], problem.w[rows]
-        WA = A * w[:, None]
-        H = WA.T.dot(A)
-        H += base.H
-        g = base.g - WA.T.dot(r)
-        E = np.concatenate([base.A, *held_A]) if held_A else base.A
-        e = np.concatenate([base.b, *held_b]) if held_b else base.b
-        qp = QPProblem(H=H, g=g, A=E, b=e, C=base.C, l=base.l, u=base.u, lb=base.lb,
-                       ub=base.ub)
-        return qp, A, w
-
-    def _predictor(self, k: int) -> ActiveSetPredictor:
-        while len(self._predictors) <= k:
-            self._predictors.append(ActiveSetPredictor(tol=self.feas_tol))
-        return self._predictors[k]
-
     def _solve_predicted(
         self, problem: PrioritizedProblem, levels: list[Rows], names: list[str],
         started: float,
     ) -> PrioritizedSolution | None:
         """Every level on its predicted active set, or None as soon as one is not optimal."""
-        held_A: list[np.ndarray] = []
-        held_b: list[np.ndarray] = []
+        held: list[tuple[np.ndarray, np.ndarray]] = []
         stages: list[StageReport] = []
         last = len(levels) - 1
         x = None
         residual = 0.0
         for k, rows in enumerate(levels):
             t = time.perf_counter()
-            qp, A, w = self._level_problem(problem, rows, held_A, held_b)
-            predictor = self._predictor(k)
-            sol = predictor.solve(qp)
-            if sol is None:
-                if predictor.last_code in _STRUCTURAL:
-                    self._pause = self._next_pause
-                    self._next_pause = min(2 * self._next_pause, _MAX_PAUSE)
+            qp = stage_problem(problem, rows, None, held)
+            found = self.predicted.solve(k, qp)
+            if found is None:
                 return None
-            x = sol.x
-            residual = sol.primal_residual
+            x, residual = found
             if k < last:
-                keep = w > 0
-                held_A.append(A[keep])
-                held_b.append(held_A[-1].dot(x))
+                held.append(held_rows(problem, rows, x))
             stages.append(StageReport(label=names[k], seconds=time.perf_counter() - t,
                                       dim=problem.n - qp.n_eq))
         assert x is not None
-        return PrioritizedSolution(
-            x=x, status=sol.status, stages=stages, residuals=problem.residual_norms(x, levels),
-            primal_residual=residual, seconds=time.perf_counter() - started,
-        )
+        return self._finish(problem, x, stages, levels, started, primal_residual=residual)
 
-    def _seed_predictions(self, problem: PrioritizedProblem, levels: list[Rows],
-                          solutions: list[np.ndarray]) -> None:
-        """Let each level's predictor learn the active set of its nullspace solution."""
-        held_A: list[np.ndarray] = []
-        held_b: list[np.ndarray] = []
+    def _learn(self, problem: PrioritizedProblem, levels: list[Rows],
+               solutions: list[np.ndarray]) -> None:
+        """Each level's predictor learns the active set of its nullspace solution."""
+        held: list[tuple[np.ndarray, np.ndarray]] = []
         for k, (rows, xk) in enumerate(zip(levels, solutions, strict=False)):
-            qp, A, w = self._level_problem(problem, rows, held_A, held_b)
-            predictor = self._predictor(k)
-            worst, worst_b, res = predictor.check(qp, xk)
-            if not (worst >= -10 * self.feas_tol and worst_b >= -10 * self.feas_tol
-                    and res <= 1e-6 * max(1.0, float(np.abs(qp.b).max(initial=0.0)))):
-                predictor.reset()  # not a clean minimiser of this level's QP
-                continue
-            predictor.accept()
-            predictor.adopt(qp, xk)
-            keep = w > 0
-            held_A.append(A[keep])
-            held_b.append(held_A[-1].dot(xk))
+            self.predicted.learn(k, stage_problem(problem, rows, None, held), xk)
+            held.append(held_rows(problem, rows, xk))
 
     # ------------------------------------------------------------------ nullspace cascade
     def _solve_nullspace(
@@ -239,5 +182,5 @@ class HierarchicalStrategy(PrioritizationStrategy):
             stages.append(report)
         assert x is not None
         if self.predict and not note:
-            self._seed_predictions(problem, levels, solutions)
+            self._learn(problem, levels, solutions)
         return self._finish(problem, x, stages, levels, started, note)
