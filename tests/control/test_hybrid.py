@@ -218,3 +218,37 @@ def test_a_priority_transition_is_smooth_where_a_switch_jumps():
     bound = 0.5  # Nm per 1 ms cycle
     assert smooth < bound < abrupt
     assert smooth < 0.1 * abrupt
+
+
+@pytest.mark.parametrize("alpha", [None, 0.5])
+def test_the_predicted_stages_give_the_nullspace_cascade_s_torques(icub, alpha):
+    """Closed loop, the same states fed to a hybrid controller predicting its stages and to
+    one running the nullspace cascade every cycle (binary coefficients from the levels, or a
+    partial coefficient between the hands and the posture): the same torques."""
+    import math
+
+    dt = 1e-3
+    q, v = icub.home.copy(), np.zeros(icub.nv)
+    icub.update(q, v)
+    fast = standing(icub, controller=HybridController, dt=dt)
+    slow = standing(icub, controller=HybridController, dt=dt, predict_active_set=False)
+    if alpha is not None:
+        for ctrl in (fast, slow):
+            ctrl.set_priority("r_hand", "posture", alpha)
+    goal = icub.position("r_hand") + np.array([0.06, -0.04, 0.06])
+    for ctrl in (fast, slow):
+        ctrl.get_task("r_hand").set_desired(goal)
+    com0 = icub.com.copy()
+    worst = 0.0
+    for k in range(300):
+        target = com0 + [0.0, 0.03 * math.sin(math.pi * k * dt), 0.0]
+        for ctrl in (fast, slow):
+            ctrl.get_task("com").set_desired(target)
+        icub.update(q, v)
+        a, b = fast.compute(), slow.compute()
+        assert a.ok and b.ok, (a.message, b.message)
+        worst = max(worst, float(np.abs(a.tau - b.tau).max()))
+        v = v + b.dv * dt
+        q = pin.integrate(icub.model, q, v * dt)
+    assert worst < 1e-6
+    assert fast.strategy.methods["predicted"] > 0.9 * 300

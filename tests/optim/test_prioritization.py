@@ -320,3 +320,34 @@ def test_a_rank_deficient_level_falls_back_to_the_nullspace_cascade():
         np.testing.assert_allclose(sol.x, ref.x, atol=1e-8)
     assert strategy.methods["predicted"] == 0
     assert strategy.predicted._next_pause >= 4  # the pauses grew after the structural failures
+
+
+@pytest.mark.parametrize("coefficients", ["binary", "half", "mixed"])
+def test_the_predicted_generalized_cascade_is_the_nullspace_one(coefficients):
+    """Repeated calls of the generalized cascade (binary, equal partial and different
+    partial coefficients: one, two and three solves per stage) predict their stages and
+    give the nullspace cascade's solution while the problem moves."""
+    alpha = {"binary": np.triu(np.ones((3, 3)), 1),
+             "half": 0.5 * np.triu(np.ones((3, 3)), 1),
+             "mixed": np.array([[0.0, 0.3, 0.8], [0.0, 0.0, 0.6], [0.0, 0.0, 0.0]])}[coefficients]
+    predicted = 0
+    for seed in range(4):
+        problem, levels = random_problem(seed, n=20, slack=0.3)
+        fast = GeneralizedHierarchicalStrategy()
+        slow = GeneralizedHierarchicalStrategy(predict=False)
+        rng = np.random.default_rng(seed)
+        for _ in range(6):
+            sol = fast.solve(problem, levels, alpha)
+            ref = slow.solve(problem, levels, alpha)
+            assert sol.ok and ref.ok
+            # The nullspace cascade may relax a lower level's rows by 2e-9 when rounding makes
+            # it infeasible (see StageEngine.solve); the prediction meets them to 1e-11. With
+            # a 1e-6 regularisation that moves x and the residuals by up to ~5e-7.
+            np.testing.assert_allclose(sol.x, ref.x, atol=1e-6)
+            np.testing.assert_allclose(sol.residuals, ref.residuals, rtol=1e-6, atol=1e-8)
+            assert sol.primal_residual <= max(ref.primal_residual, 1e-9)
+            assert [s.label for s in sol.stages] == [s.label for s in ref.stages]
+            problem.r += 1e-3 * rng.normal(size=problem.m)
+        predicted += fast.methods["predicted"]
+        assert slow.methods["predicted"] == 0
+    assert predicted >= 0.5 * 4 * 5

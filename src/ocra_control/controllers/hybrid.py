@@ -77,7 +77,8 @@ class HybridController(CascadeController):
         super().__init__(model, **kwargs)
 
     def _new_strategy(self, **options: Any) -> PrioritizationStrategy:
-        return GeneralizedHierarchicalStrategy(self.solver_name, **options)
+        return GeneralizedHierarchicalStrategy(self.solver_name, predict=self.predict_active_set,
+                                               **options)
 
     # ================================================================== order, coefficients
     def _sync_order(self) -> list[str]:

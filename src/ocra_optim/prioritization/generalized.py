@@ -64,18 +64,26 @@ alpha[k, c] > 0}``. If ``s`` is not in ``K`` and stage ``s`` holds every ``k in 
 (``alpha[k, s] = 1``), then ``A_k x_s = A_k x_{s-1}`` and stage ``s`` changes nothing ``c``
 sees: it is skipped. With level-consistent binary coefficients this leaves one stage per
 level; with all zero, one stage.
+
+**Predicted stages** (``predict=True``, the default). As for the strict cascade (see
+:mod:`.hierarchical`), every computed stage is first tried as one QP over ``x`` with its held
+values (hard and blended) as equality rows, on the active set that stage had at its
+previous solution, and accepted only at its KKT optimum; if any stage is not, the call runs
+the nullspace cascade above, whose stage solutions teach the predictors.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
+from typing import Any
 
 import numpy as np
 
 from ocra_utils import InvalidValueError, ShapeError
 
 from ._engine import Subspace, reduced_cost
+from ._predicted import Held, PredictedStages, held_rows, stage_problem
 from .base import PrioritizationStrategy, gather
 from .problem import PrioritizedProblem, PrioritizedSolution, Rows, StageReport
 
@@ -89,8 +97,32 @@ def _count(rows: Rows, m: int) -> int:
 
 
 class GeneralizedHierarchicalStrategy(PrioritizationStrategy):
-    """The generalized cascade of the module documentation (options: see
-    :class:`~ocra_optim.prioritization.base.PrioritizationStrategy`)."""
+    """The generalized cascade of the module documentation.
+
+    Args:
+        predict: solve every stage over ``x`` on the active set its previous solution had,
+            held task values as equalities (see "Predicted stages" in the module
+            documentation); the nullspace cascade runs whenever a stage's prediction is not
+            its optimum.
+        Other arguments: see :class:`~ocra_optim.prioritization.base.PrioritizationStrategy`.
+    """
+
+    def __init__(self, solver: str = "quadprog", *, predict: bool = True,
+                 **options: Any) -> None:
+        super().__init__(solver, **options)
+        self.predict = bool(predict)
+        self.predicted = PredictedStages(self.feas_tol)
+        #: which cascade answered the last call: ``"predicted"`` or ``"nullspace"``
+        self.method = ""
+
+    @property
+    def methods(self) -> dict[str, int]:
+        """How many calls each cascade answered."""
+        return self.predicted.counts
+
+    def reset(self) -> None:
+        super().reset()
+        self.predicted.reset()
 
     # ------------------------------------------------------------------ coefficients
     @staticmethod
@@ -143,12 +175,22 @@ class GeneralizedHierarchicalStrategy(PrioritizationStrategy):
         n_terms = len(terms)
         a = self.check_alpha(alpha, n_terms) if validate else alpha
         names = list(labels) if labels is not None else [f"task {k}" for k in range(n_terms)]
+        plan = self.plan(a)
+        if plan and self.predict and self.predicted.ready():
+            solved = self._solve_predicted(problem, terms, a, plan, names, started)
+            if solved is not None:
+                self.method = "predicted"
+                self.predicted.answered(True)
+                return solved
+        self.method = "nullspace"
+        self.predicted.answered(False)
         begun = self._start(problem)
         if isinstance(begun, PrioritizedSolution):
             return begun
         sub0, ineq = begun
         m = problem.m
-        plan = self.plan(a)
+        # what each computed stage was, over x, for the predictors to learn from
+        learned: list[tuple[Hashable, Rows, np.ndarray | None, Held, np.ndarray]] = []
         if not plan:  # no task: the regularisation alone
             H_y, g_y, _M = reduced_cost(problem.base, sub0, problem.A[:0], problem.r[:0],
                                         problem.w[:0])
@@ -204,6 +246,10 @@ class GeneralizedHierarchicalStrategy(PrioritizationStrategy):
             own = [k for k in range(s) if k not in hard] + [s]
             rows = gather([terms[k] for k in own], m)
             xs, M = run(s, names[s], sub, rows, since=t_stage)
+            held_x: Held = ([held_rows(problem, gather([terms[k] for k in hard], m), x_prev)]
+                            if hard else [])
+            if xs is not None:
+                learned.append((s, rows, None, held_x, xs))
             if xs is not None and part:
                 # blend the partial tasks' values between x_prev (strict) and xs (weighted)
                 prow = gather([terms[k] for k in part], m)
@@ -216,12 +262,17 @@ class GeneralizedHierarchicalStrategy(PrioritizationStrategy):
                     at = c * x_prev + (1.0 - c) * xs  # meets every blended value
                 else:
                     at, _M = run((s, "targets"), f"{names[s]}/targets", sub, prow, targets)
+                    if at is not None:
+                        learned.append(((s, "targets"), prow, targets, held_x, at))
                 if at is None:
                     xs = None
                 else:
                     sub = held(sub, prow, at)
                     rows = gather([terms[k] for k in own if k not in part], m)
                     xs, M = run((s, "blend"), f"{names[s]}/blend", sub, rows)
+                    if xs is not None:
+                        learned.append(((s, "blend"), rows, None,
+                                        [*held_x, held_rows(problem, prow, at)], xs))
             if xs is None:
                 report = stages[-1]
                 if x is None:
@@ -233,4 +284,72 @@ class GeneralizedHierarchicalStrategy(PrioritizationStrategy):
             prev_sub, prev_hard = held_sub, hard
             prev_own, prev_M, prev_rows = (own, M, rows) if not part else ([], None, rows)
         assert x is not None
+        if self.predict and not note:
+            for key, rows, targets, held_x, xk in learned:
+                self.predicted.learn(key, stage_problem(problem, rows, targets, held_x), xk)
         return self._finish(problem, x, stages, terms, started, note)
+
+    # ------------------------------------------------------------------ predicted stages
+    def _solve_predicted(
+        self, problem: PrioritizedProblem, terms: list[Rows], a: np.ndarray, plan: list[int],
+        names: list[str], started: float,
+    ) -> PrioritizedSolution | None:
+        """The plan's stages over ``x`` on their predicted active sets (the same stages,
+        held values and blends as the nullspace cascade), or None as soon as one is not
+        its optimum."""
+        m = problem.m
+        cols = a.T.tolist()
+        stages: list[StageReport] = []
+        x_prev: np.ndarray | None = None
+        residual = 0.0
+
+        def stage(key: Hashable, label: str, rows: Rows, targets: np.ndarray | None,
+                  held: Held, since: float) -> np.ndarray | None:
+            qp = stage_problem(problem, rows, targets, held)
+            found = self.predicted.solve(key, qp)
+            if found is None:
+                return None
+            nonlocal residual
+            xs, residual = found
+            stages.append(StageReport(label=label, seconds=time.perf_counter() - since,
+                                      dim=problem.n - qp.n_eq))
+            return xs
+
+        for s in plan:
+            t_stage = time.perf_counter()
+            col = cols[s]
+            hard = [k for k in range(s) if col[k] >= 1.0]
+            part = [k for k in range(s) if 0.0 < col[k] < 1.0]
+            if x_prev is None and (hard or part):
+                return None  # values held at the hard equalities' own point: nullspace only
+            held: Held = []
+            if hard:
+                assert x_prev is not None
+                held = [held_rows(problem, gather([terms[k] for k in hard], m), x_prev)]
+            own = [k for k in range(s) if k not in hard] + [s]
+            xs = stage(s, names[s], gather([terms[k] for k in own], m), None, held, t_stage)
+            if xs is None:
+                return None
+            if part:
+                assert x_prev is not None
+                prow = gather([terms[k] for k in part], m)
+                coef = np.repeat([col[k] for k in part],
+                                 [_count(terms[k], m) for k in part])
+                A_p = problem.A[prow]
+                targets = coef * (A_p @ x_prev) + (1.0 - coef) * (A_p @ xs)
+                if len({col[k] for k in part}) == 1:
+                    c = col[part[0]]
+                    at = c * x_prev + (1.0 - c) * xs
+                else:
+                    at = stage((s, "targets"), f"{names[s]}/targets", prow, targets, held,
+                               time.perf_counter())
+                    if at is None:
+                        return None
+                rows = gather([terms[k] for k in own if k not in part], m)
+                xs = stage((s, "blend"), f"{names[s]}/blend", rows, None,
+                           [*held, held_rows(problem, prow, at)], time.perf_counter())
+                if xs is None:
+                    return None
+            x_prev = xs
+        assert x_prev is not None
+        return self._finish(problem, x_prev, stages, terms, started, primal_residual=residual)
