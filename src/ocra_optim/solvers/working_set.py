@@ -40,8 +40,6 @@ from .prediction import ActiveSetPredictor
 
 __all__ = ["WorkingSetSolver"]
 
-_NO_ROWS = np.zeros(0, dtype=np.intp)
-
 
 class WorkingSetSolver:
     """Wrap a :class:`QPSolver`: predict the active set, show the backend only the rows
