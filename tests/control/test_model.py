@@ -170,3 +170,15 @@ def test_stacked_frame_jacobians_are_pinocchio_s(robot, request):
             ref = pin.getFrameJacobian(model.model, data, fid, pin.LOCAL_WORLD_ALIGNED)
             np.testing.assert_allclose(model.jacobian(f), ref, atol=1e-12)
             np.testing.assert_allclose(model.frame_velocity(f), ref @ v, atol=1e-12)
+
+
+def test_mirror_upper_fills_the_lower_triangle():
+    """For Pinocchio builds that fill only the upper triangle of M and M^-1."""
+    from ocra_control.model import _mirror_upper
+
+    rng = np.random.default_rng(2)
+    S = rng.normal(size=(6, 6))
+    S = S + S.T
+    M = np.triu(S)
+    _mirror_upper(M)
+    np.testing.assert_array_equal(M, S)
