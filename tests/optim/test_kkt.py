@@ -57,7 +57,7 @@ def test_active_rows_and_bounds_are_held_at_their_sides() -> None:
     l, u = np.array([-np.inf, -10.0]), np.array([1.0, 10.0])
     lb, ub = np.full(3, -5.0), np.full(3, 5.0)
     lb[2] = 0.5
-    (code, _, _, n_act, n_bact, _), x, out = _solve(
+    (code, _, _, n_act, n_bact, *_), x, out = _solve(
         H, -c, np.zeros((0, 3)), np.zeros(0), C, l, u, lb, ub, rows=[0], sides=[1.0],
         bounds=[2], bound_sides=[-1.0])
     assert code == kkt.OK

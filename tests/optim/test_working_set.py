@@ -161,36 +161,64 @@ def test_a_wrong_prediction_is_never_accepted() -> None:
     assert "predicted" not in used  # each problem's active set differs from the last one's
 
 
-def test_a_multiplier_of_the_wrong_sign_rejects_the_prediction() -> None:
+@pytest.mark.parametrize("updates", [0, 3])
+def test_a_multiplier_of_the_wrong_sign_rejects_or_updates_the_prediction(updates: int) -> None:
     """min 0.5 |x - c|^2 s.t. x_0 <= 1: active for c_0 = 2; for c_0 = 0.5 holding x_0 = 1
-    would need a negative multiplier, so the prediction must be dropped."""
+    would need a negative multiplier. Without updates the prediction is dropped (the
+    backend answers); with them the row leaves the held set within the prediction."""
     H = np.eye(2)
     C = np.array([[1.0, 0.0]])
     problem = QPProblem(H=H, g=np.array([-2.0, 0.0]), C=C, l=np.array([-np.inf]),
                         u=np.array([1.0]))
     ws = _screened("quadprog")
+    ws.predictor.max_updates = updates
     np.testing.assert_allclose(ws.solve(problem).x, [1.0, 0.0], atol=1e-12)
     problem.g[0] = -0.5
     sol = ws.solve(problem)
-    assert sol.ok and ws.stage == "subset"
+    assert sol.ok and ws.stage == ("subset" if updates == 0 else "predicted")
     np.testing.assert_allclose(sol.x, [0.5, 0.0], atol=1e-12)
+    if updates:
+        assert ws.predictor.updates == 1 and ws.predictor.held[0].size == 0
     sol = ws.solve(problem)  # now nothing is active, and that prediction holds
     assert ws.stage == "predicted"
     np.testing.assert_allclose(sol.x, [0.5, 0.0], atol=1e-12)
 
 
-def test_a_newly_violated_bound_rejects_the_prediction() -> None:
+@pytest.mark.parametrize("updates", [0, 3])
+def test_a_newly_violated_bound_rejects_or_updates_the_prediction(updates: int) -> None:
     H = np.eye(3)
     problem = QPProblem(H=H, g=np.array([-0.5, 0.0, 0.0]), lb=np.full(3, -1.0),
                         ub=np.full(3, 1.0))
     ws = _screened("daqp")
+    ws.predictor.max_updates = updates
     ws.solve(problem)
     ws.solve(problem)
     assert ws.stage == "predicted"
     problem.g[1] = 3.0  # x_1 = -3 unconstrained: the lower bound becomes active
     sol = ws.solve(problem)
-    assert sol.ok and ws.stage == "subset"
+    assert sol.ok and ws.stage == ("subset" if updates == 0 else "predicted")
     np.testing.assert_allclose(sol.x, [0.5, -1.0, 0.0], atol=1e-9)
+    if updates:
+        held = ws.predictor.held
+        assert held[2].tolist() == [1] and held[3].tolist() == [-1.0]
+
+
+def test_several_changes_of_the_active_set_in_one_prediction() -> None:
+    """Two bounds become active and a row leaves at once: the prediction (with its
+    updates) or the backend, the answer is exact."""
+    problem, _ = known_qp(30, n=12, n_eq=2, n_in=10, n_active_in=(2, 0),
+                               n_active_bounds=(0, 0))
+    ws = _screened("daqp")
+    ws.solve(problem)
+    assert ws.predictor.held[0].size == 2
+    # move the optimum: a new problem of the same size with other active constraints
+    other, y_star = known_qp(31, n=12, n_eq=2, n_in=10, n_active_in=(1, 0),
+                             n_active_bounds=(1, 1))
+    for name in ("H", "g", "A", "b", "C", "l", "u", "lb", "ub"):
+        getattr(problem, name)[...] = getattr(other, name)
+    sol = ws.solve(problem)
+    assert sol.ok
+    np.testing.assert_allclose(sol.x, y_star, atol=1e-8)
 
 
 def test_a_semidefinite_hessian_goes_to_the_backend() -> None:

@@ -101,7 +101,7 @@ class PredictedStages:
         predictor = self._predictor(key)
         sol = predictor.solve(qp)
         if sol is None:
-            if predictor.last_code in _STRUCTURAL:
+            if predictor.first_code in _STRUCTURAL:
                 self._pause = self._next_pause
                 self._next_pause = min(2 * self._next_pause, _MAX_PAUSE)
             return None

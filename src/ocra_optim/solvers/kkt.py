@@ -56,6 +56,9 @@ VIOLATED = 6  # another row, a bound or an equality does not hold at x
 
 #: Steps of iterative refinement tried when an answer misses the tolerances.
 _REFINEMENTS = 2
+#: A violation beyond this many ``tol`` after one refinement is a new active constraint,
+#: not rounding: no second refinement is tried.
+_ROUNDING = 1e3
 
 
 @njit(cache=True, fastmath=_FAST)
@@ -266,6 +269,37 @@ def _refine(
 
 
 @njit(cache=True, fastmath=_FAST)
+def _most_violated(
+    C: np.ndarray, l: np.ndarray, u: np.ndarray, lb: np.ndarray, ub: np.ndarray,
+    x: np.ndarray, slack: np.ndarray, tol: float,
+) -> tuple[int, float]:
+    """The most violated row (index into ``C``) or bound (``m + j``) and its side."""
+    m, n = C.shape
+    best = -tol
+    culprit = -1
+    side = 0.0
+    for i in range(m):
+        if slack[i] < best:
+            best = slack[i]
+            culprit = i
+    if culprit >= 0:
+        s = 0.0
+        for j in range(n):
+            s += C[culprit, j] * x[j]
+        side = 1.0 if u[culprit] - s < s - l[culprit] else -1.0
+    for j in range(x.shape[0]):
+        if lb.shape[0] > 0 and x[j] - lb[j] < best:
+            best = x[j] - lb[j]
+            culprit = m + j
+            side = -1.0
+        if ub.shape[0] > 0 and ub[j] - x[j] < best:
+            best = ub[j] - x[j]
+            culprit = m + j
+            side = 1.0
+    return culprit, side
+
+
+@njit(cache=True, fastmath=_FAST)
 def _primal(L: np.ndarray, Yt: np.ndarray, w: np.ndarray, lam: np.ndarray,
             x: np.ndarray) -> None:
     """``x = L^-T (w - Y lambda)``."""
@@ -288,14 +322,19 @@ def solve_on_active_set(
     L: np.ndarray, x: np.ndarray,
     slack: np.ndarray, act_rows: np.ndarray, act_side: np.ndarray,
     act_bounds: np.ndarray, act_bound_side: np.ndarray, near_rows: np.ndarray,
-) -> tuple[int, float, float, int, int, int]:
+) -> tuple[int, float, float, int, int, int, int, float]:
     """Solve with ``rows`` of ``C`` and ``bounds`` of ``x`` active (see the module notes).
 
     ``L`` is an ``(n, n)`` work array; the solution goes into ``x``; the other outputs are
     those of :func:`check_solution` at ``x`` (the active set for the next prediction).
 
-    Returns ``(code, residual, objective, active rows, active bounds, near rows)``: ``code``
-    is :data:`OK` when ``x`` is the minimiser of the whole problem, otherwise why not.
+    Returns ``(code, residual, objective, active rows, active bounds, near rows, culprit,
+    side)``: ``code`` is :data:`OK` when ``x`` is the minimiser of the whole problem,
+    otherwise why not. For :data:`WRONG_SIGN` ``culprit`` is the position, among the held
+    rows then the held bounds, of the most wrongly signed multiplier; for :data:`VIOLATED`
+    the most violated row of ``C`` (``0..m-1``) or bound (``m + j``) and the ``side`` it
+    violates (+1 upper, -1 lower); -1 when there is none to name (an equality or
+    numerical failure).
     """
     n = H.shape[0]
     n_eq = A.shape[0]
@@ -303,7 +342,7 @@ def solve_on_active_set(
     k_b = bounds.shape[0]
     k = n_eq + k_in + k_b
     if k > n:
-        return TOO_MANY_ROWS, 0.0, 0.0, 0, 0, 0
+        return TOO_MANY_ROWS, 0.0, 0.0, 0, 0, 0, -1, 0.0
     # the active constraints G x = e, G's rows in Yt
     Yt = np.zeros((k, n))
     e = np.empty(k)
@@ -320,9 +359,9 @@ def solve_on_active_set(
         e[n_eq + k_in + r] = lb[j] if bound_side[r] < 0.0 else ub[j]
     for r in range(n_eq, k):
         if not abs(e[r]) < math.inf:
-            return INFINITE_SIDE, 0.0, 0.0, 0, 0, 0
+            return INFINITE_SIDE, 0.0, 0.0, 0, 0, 0, -1, 0.0
     if not _cholesky(H, L):
-        return NOT_POSITIVE_DEFINITE, 0.0, 0.0, 0, 0, 0
+        return NOT_POSITIVE_DEFINITE, 0.0, 0.0, 0, 0, 0, -1, 0.0
     w = np.empty(n)
     for i in range(n):
         w[i] = -g[i]
@@ -343,7 +382,7 @@ def solve_on_active_set(
                 t += Yt[r, p] * Yt[c, p]
             S[r, c] = t
     if not _cholesky(S, S):
-        return DEPENDENT_ROWS, 0.0, 0.0, 0, 0, 0
+        return DEPENDENT_ROWS, 0.0, 0.0, 0, 0, 0, -1, 0.0
     _forward(S, lam)
     _backward(S, lam)
     # x = L^-T (w - Y lambda)
@@ -357,17 +396,24 @@ def solve_on_active_set(
             C, l, u, lb, ub, A, b, x, tol
         ):
             break
-        if attempt == _REFINEMENTS:
-            return VIOLATED, 0.0, 0.0, 0, 0, 0
+        # still far off after one refinement: a constraint that is really violated
+        genuine = attempt > 0 and (worst < -_ROUNDING * tol or worst_b < -_ROUNDING * tol)
+        if attempt == _REFINEMENTS or genuine:
+            culprit, side = _most_violated(C, l, u, lb, ub, x, slack, tol)
+            return VIOLATED, 0.0, 0.0, 0, 0, 0, culprit, side
         # a step of iterative refinement with the same factors (the range-space method
         # loses accuracy when H or G H^-1 G^T is ill-conditioned)
         _refine(H, g, A, C, rows, bounds, e, L, Yt, S, x, lam)
-    for r in range(n_eq, n_eq + k_in):
-        if row_side[r - n_eq] * lam[r] < -dual_tol:
-            return WRONG_SIGN, 0.0, 0.0, 0, 0, 0
-    for r in range(n_eq + k_in, k):
-        if bound_side[r - n_eq - k_in] * lam[r] < -dual_tol:
-            return WRONG_SIGN, 0.0, 0.0, 0, 0, 0
+    wrong = -1
+    most = -dual_tol
+    for r in range(n_eq, k):
+        side = row_side[r - n_eq] if r < n_eq + k_in else bound_side[r - n_eq - k_in]
+        signed = side * lam[r]
+        if signed < most:
+            most = signed
+            wrong = r - n_eq
+    if wrong >= 0:
+        return WRONG_SIGN, 0.0, 0.0, 0, 0, 0, wrong, 0.0
     # 0.5 x^T H x + g^T x, with H x = -(g + G^T lambda) and G x = e
     objective = 0.0
     for i in range(n):
@@ -376,6 +422,6 @@ def solve_on_active_set(
         objective -= e[r] * lam[r]
     objective *= 0.5
     if not abs(objective) < math.inf:
-        return VIOLATED, 0.0, 0.0, 0, 0, 0
+        return VIOLATED, 0.0, 0.0, 0, 0, 0, -1, 0.0
     residual = max(residual, -worst, -worst_b, 0.0)
-    return OK, residual, objective, n_act, n_bact, n_near
+    return OK, residual, objective, n_act, n_bact, n_near, -1, 0.0

@@ -36,7 +36,7 @@ from scipy.optimize import nnls
 
 from ..problem import QPProblem
 from ..solution import QPSolution, SolveStatus
-from .kkt import OK, check_solution, solve_on_active_set
+from .kkt import OK, VIOLATED, WRONG_SIGN, check_solution, solve_on_active_set
 
 __all__ = ["ActiveSetPredictor"]
 
@@ -75,11 +75,15 @@ class ActiveSetPredictor:
         dual_tol: a held multiplier may have the wrong sign by this much.
         active_tol: a row or bound whose slack is below this is active.
         margin: rows whose slack is below this are *near* (:meth:`near_rows`).
+        max_updates: changes of the held set tried in one :meth:`solve` (see there).
     """
 
     def __init__(self, *, tol: float = 1e-9, dual_tol: float = 1e-9,
-                 active_tol: float = 1e-8, margin: float = 1e-3) -> None:
+                 active_tol: float = 1e-8, margin: float = 1e-3, max_updates: int = 3) -> None:
         self.tol = float(tol)
+        self.max_updates = int(max_updates)
+        #: changes of the held set the last accepted prediction needed
+        self.updates = 0
         self.dual_tol = float(dual_tol)
         self.active_tol = float(active_tol)
         self.margin = float(margin)
@@ -94,6 +98,9 @@ class ActiveSetPredictor:
         #: why the last :meth:`solve` returned None (a code of :mod:`.kkt`; -1: nothing
         #: was held), or :data:`~ocra_optim.solvers.kkt.OK`
         self.last_code = -1
+        #: the code of the last :meth:`solve`'s first attempt, on the set held before any
+        #: change (a structural failure there would recur next cycle)
+        self.first_code = -1
 
     def reset(self) -> None:
         """Forget the last solution."""
@@ -116,26 +123,45 @@ class ActiveSetPredictor:
     # ------------------------------------------------------------------ predict
     def solve(self, p: QPProblem) -> QPSolution | None:
         """The minimiser of ``p`` on the held active set, or None when that is not the
-        optimum (or nothing is held yet)."""
+        optimum (or nothing is held yet).
+
+        When the held set is wrong by a little, up to ``max_updates`` changes are tried
+        before giving up, each one solve: the most violated row or bound joins the held set,
+        or the held one with the most wrongly signed multiplier leaves it (the steps of a
+        primal active-set method; every answer is checked in full, so a wrong guess costs
+        time, never accuracy).
+        """
         self._prepare(p)
         held = self.held
         if held is None:
-            self.last_code = -1
+            self.last_code = self.first_code = -1
             return None
         t0 = time.perf_counter()
         act = self._next
         x = np.empty(p.n)
-        code, residual, objective, act.n_act, act.n_bact, act.n_near = solve_on_active_set(
-            p.H, p.g, p.A, p.b, p.C, p.l, p.u,
-            p.lb if p.lb is not None else _NONE, p.ub if p.ub is not None else _NONE,
-            *held, self.tol, self.dual_tol, self.active_tol, self.margin, self._L, x,
-            *act.outputs(),
-        )
+        m = p.n_in
+        lb = p.lb if p.lb is not None else _NONE
+        ub = p.ub if p.ub is not None else _NONE
+        for update in range(self.max_updates + 1):
+            (code, residual, objective, act.n_act, act.n_bact, act.n_near, culprit,
+             side) = solve_on_active_set(
+                p.H, p.g, p.A, p.b, p.C, p.l, p.u, lb, ub, *held, self.tol, self.dual_tol,
+                self.active_tol, self.margin, self._L, x, *act.outputs(),
+            )
+            if update == 0:
+                self.first_code = code
+            if code == OK or culprit < 0 or update == self.max_updates:
+                break
+            held = _changed(held, code, culprit, side, m)
+            if held is None:
+                break
         self.last_code = code
         if code != OK:
             return None
-        self.accept()  # the same rows stay held
-        return QPSolution(x, SolveStatus.SOLVED, 0, residual, time.perf_counter() - t0,
+        self.held = held
+        self.updates = update
+        self.accept()
+        return QPSolution(x, SolveStatus.SOLVED, update, residual, time.perf_counter() - t0,
                           objective)
 
     # ------------------------------------------------------------------ learn
@@ -210,3 +236,27 @@ def _independent(
     j += k_b
     on_b[two_b] |= z[j : j + n2b] > 0.0
     return (rows[on_r], row_side[on_r], bounds[on_b], bound_side[on_b])
+
+
+def _changed(held: ActiveSet, code: int, culprit: int, side: float,
+             m: int) -> ActiveSet | None:
+    """``held`` with the culprit of a failed prediction added (violated) or removed (wrong
+    sign); None when that would repeat itself."""
+    rows, row_side, bounds, bound_side = held
+    k_r = rows.shape[0]
+    if code == WRONG_SIGN:
+        if culprit < k_r:
+            return (np.delete(rows, culprit), np.delete(row_side, culprit), bounds,
+                    bound_side)
+        j = culprit - k_r
+        return (rows, row_side, np.delete(bounds, j), np.delete(bound_side, j))
+    if code == VIOLATED:
+        if culprit < m:
+            if (rows == culprit).any():
+                return None
+            return (np.append(rows, culprit), np.append(row_side, side), bounds, bound_side)
+        j = culprit - m
+        if (bounds == j).any():
+            return None
+        return (rows, row_side, np.append(bounds, j), np.append(bound_side, side))
+    return None
