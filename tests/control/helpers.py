@@ -35,3 +35,31 @@ def friction_violation(result, ctrl) -> float:
         worst = max(worst, float(np.max(ft - contact.mu * fn)))
         worst = max(worst, float(np.max(contact.min_normal_force - fn)))
     return worst
+
+
+def largest_torque_difference(model, fast, slow, cycles: int, dt: float = 1e-3) -> float:
+    """Drive two controllers of the same tasks with the same states (the second one's
+    accelerations integrated) for ``cycles`` cycles: the right hand 10 cm away, the CoM
+    swaying 3 cm at 0.5 Hz. Returns the largest torque difference between them [Nm]."""
+    import math
+
+    import pinocchio as pin
+
+    q, v = model.home.copy(), np.zeros(model.nv)
+    model.update(q, v)
+    goal = model.position("r_hand") + np.array([0.06, -0.04, 0.06])
+    for ctrl in (fast, slow):
+        ctrl.get_task("r_hand").set_desired(goal)
+    com0 = model.com.copy()
+    worst = 0.0
+    for k in range(cycles):
+        target = com0 + [0.0, 0.03 * math.sin(math.pi * k * dt), 0.0]
+        for ctrl in (fast, slow):
+            ctrl.get_task("com").set_desired(target)
+        model.update(q, v)
+        a, b = fast.compute(), slow.compute()
+        assert a.ok and b.ok, (a.message, b.message)
+        worst = max(worst, float(np.abs(a.tau - b.tau).max()))
+        v = v + b.dv * dt
+        q = pin.integrate(model.model, q, v * dt)
+    return worst

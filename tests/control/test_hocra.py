@@ -20,7 +20,7 @@ from ocra_control import (
 from ocra_optim import QPProblem, available_solvers, get_solver
 from tests.conftest import random_state
 
-from .helpers import icub_standing, perturb_targets
+from .helpers import icub_standing, largest_torque_difference, perturb_targets
 from .test_wocra import _check_solution
 
 #: contacts (0 by default) and CoM 0, hands 1, torso and posture 2
@@ -368,27 +368,8 @@ def test_the_predicted_cascade_gives_the_nullspace_cascade_s_torques(icub):
     """Closed loop, the same states fed to two controllers: one predicting every level's
     active set (held task values as equalities), one always running the nullspace cascade.
     They give the same torques, and the prediction answers nearly every cycle."""
-    dt = 1e-3
-    q, v = icub.home.copy(), np.zeros(icub.nv)
-    icub.update(q, v)
-    fast = standing(icub, dt=dt)
-    slow = standing(icub, dt=dt, predict_active_set=False)
-    goal = icub.position("r_hand") + np.array([0.06, -0.04, 0.06])
-    for ctrl in (fast, slow):
-        ctrl.get_task("r_hand").set_desired(goal)
-    com0 = icub.com.copy()
-    worst = 0.0
-    for k in range(400):
-        target = com0 + [0.0, 0.03 * math.sin(math.pi * k * dt), 0.0]
-        for ctrl in (fast, slow):
-            ctrl.get_task("com").set_desired(target)
-        icub.update(q, v)
-        a = fast.compute()
-        b = slow.compute()
-        assert a.ok and b.ok, (a.message, b.message)
-        worst = max(worst, float(np.abs(a.tau - b.tau).max()))
-        v = v + b.dv * dt
-        q = pin.integrate(icub.model, q, v * dt)
-    assert worst < 1e-6
+    fast = standing(icub)
+    slow = standing(icub, predict_active_set=False)
+    assert largest_torque_difference(icub, fast, slow, 400) < 1e-6
     assert fast.strategy.methods["predicted"] > 0.9 * 400
     assert slow.strategy.methods["predicted"] == 0

@@ -13,7 +13,7 @@ from ocra_control import HocraController, HybridController, WocraController
 from ocra_utils import InvalidValueError
 from tests.conftest import random_state
 
-from .helpers import icub_standing, perturb_targets
+from .helpers import icub_standing, largest_torque_difference, perturb_targets
 from .test_hocra import LEVELS, copy_targets, panda_arm, panda_targets, standing
 
 
@@ -225,30 +225,10 @@ def test_the_predicted_stages_give_the_nullspace_cascade_s_torques(icub, alpha):
     """Closed loop, the same states fed to a hybrid controller predicting its stages and to
     one running the nullspace cascade every cycle (binary coefficients from the levels, or a
     partial coefficient between the hands and the posture): the same torques."""
-    import math
-
-    dt = 1e-3
-    q, v = icub.home.copy(), np.zeros(icub.nv)
-    icub.update(q, v)
-    fast = standing(icub, controller=HybridController, dt=dt)
-    slow = standing(icub, controller=HybridController, dt=dt, predict_active_set=False)
+    fast = standing(icub, controller=HybridController)
+    slow = standing(icub, controller=HybridController, predict_active_set=False)
     if alpha is not None:
         for ctrl in (fast, slow):
             ctrl.set_priority("r_hand", "posture", alpha)
-    goal = icub.position("r_hand") + np.array([0.06, -0.04, 0.06])
-    for ctrl in (fast, slow):
-        ctrl.get_task("r_hand").set_desired(goal)
-    com0 = icub.com.copy()
-    worst = 0.0
-    for k in range(300):
-        target = com0 + [0.0, 0.03 * math.sin(math.pi * k * dt), 0.0]
-        for ctrl in (fast, slow):
-            ctrl.get_task("com").set_desired(target)
-        icub.update(q, v)
-        a, b = fast.compute(), slow.compute()
-        assert a.ok and b.ok, (a.message, b.message)
-        worst = max(worst, float(np.abs(a.tau - b.tau).max()))
-        v = v + b.dv * dt
-        q = pin.integrate(icub.model, q, v * dt)
-    assert worst < 1e-6
+    assert largest_torque_difference(icub, fast, slow, 300) < 1e-6
     assert fast.strategy.methods["predicted"] > 0.9 * 300

@@ -1,7 +1,8 @@
 """Prioritization strategies: how a set of weighted task rows becomes one solution.
 
 * :class:`WeightedStrategy`: all rows in one cost, soft priorities by weights (WOCRA).
-* :class:`HierarchicalStrategy`: strict levels, a cascade with nullspace elimination (HOCRA).
+* :class:`HierarchicalStrategy`: strict levels, a cascade with nullspace elimination (HOCRA),
+  each level first tried on its predicted active set (:class:`CascadeStrategy`).
 * :class:`GeneralizedHierarchicalStrategy`: priority coefficients in [0, 1] between tasks
   (generalized hierarchical control), with the two others as its exact limits.
 
@@ -10,13 +11,14 @@ regularisation and the hard constraints, plus the task rows over the same ``x``)
 nothing of robots, and return a :class:`PrioritizedSolution` with per-stage reports.
 """
 
-from .base import PrioritizationStrategy
+from .base import CascadeStrategy, PrioritizationStrategy
 from .generalized import GeneralizedHierarchicalStrategy
 from .hierarchical import HierarchicalStrategy
 from .problem import PrioritizedProblem, PrioritizedSolution, Rows, StageReport
 from .weighted import WeightedStrategy
 
 __all__ = [
+    "CascadeStrategy",
     "GeneralizedHierarchicalStrategy",
     "HierarchicalStrategy",
     "PrioritizationStrategy",

@@ -12,9 +12,10 @@ from ocra_utils import InvalidValueError
 
 from ..solution import SolveStatus
 from ._engine import Inequalities, StageEngine, Subspace
+from ._predicted import PredictedStages
 from .problem import PrioritizedProblem, PrioritizedSolution, Rows, StageReport
 
-__all__ = ["PrioritizationStrategy"]
+__all__ = ["CascadeStrategy", "PrioritizationStrategy"]
 
 
 def _positive(value: float, name: str) -> float:
@@ -122,6 +123,39 @@ class PrioritizationStrategy:
             degraded=bool(note),
             seconds=time.perf_counter() - started,
         )
+
+
+class CascadeStrategy(PrioritizationStrategy):
+    """A strategy that solves stages one after the other, each on its predicted active set
+    first (see :mod:`._predicted`), the nullspace cascade otherwise.
+
+    Args:
+        predict: try every stage as one QP over ``x``, held task values as equalities, on
+            the active set its previous solution had; the nullspace cascade runs whenever
+            a stage's prediction is not its optimum.
+        Other arguments: see :class:`PrioritizationStrategy`.
+    """
+
+    def __init__(self, solver: str = "quadprog", *, predict: bool = True,
+                 **options: Any) -> None:
+        super().__init__(solver, **options)
+        self.predict = bool(predict)
+        self.predicted = PredictedStages(self.feas_tol)
+        #: which cascade answered the last call: ``"predicted"`` or ``"nullspace"``
+        self.method = ""
+
+    @property
+    def methods(self) -> dict[str, int]:
+        """How many calls each cascade answered."""
+        return self.predicted.counts
+
+    def reset(self) -> None:
+        super().reset()
+        self.predicted.reset()
+
+    def _answered(self, predicted: bool) -> None:
+        self.method = "predicted" if predicted else "nullspace"
+        self.predicted.answered(predicted)
 
 
 def gather(rows: Sequence[Rows], m: int) -> Rows:

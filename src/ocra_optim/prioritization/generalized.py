@@ -76,15 +76,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Hashable, Sequence
-from typing import Any
 
 import numpy as np
 
 from ocra_utils import InvalidValueError, ShapeError
 
 from ._engine import Subspace, reduced_cost
-from ._predicted import Held, PredictedStages, held_rows, stage_problem
-from .base import PrioritizationStrategy, gather
+from ._predicted import Held, held_rows, stage_problem
+from .base import CascadeStrategy, gather
 from .problem import PrioritizedProblem, PrioritizedSolution, Rows, StageReport
 
 __all__ = ["GeneralizedHierarchicalStrategy"]
@@ -96,7 +95,7 @@ def _count(rows: Rows, m: int) -> int:
     return int(np.asarray(rows).size)
 
 
-class GeneralizedHierarchicalStrategy(PrioritizationStrategy):
+class GeneralizedHierarchicalStrategy(CascadeStrategy):
     """The generalized cascade of the module documentation.
 
     Args:
@@ -104,25 +103,8 @@ class GeneralizedHierarchicalStrategy(PrioritizationStrategy):
             held task values as equalities (see "Predicted stages" in the module
             documentation); the nullspace cascade runs whenever a stage's prediction is not
             its optimum.
-        Other arguments: see :class:`~ocra_optim.prioritization.base.PrioritizationStrategy`.
+        Other arguments: see :class:`~ocra_optim.prioritization.base.CascadeStrategy`.
     """
-
-    def __init__(self, solver: str = "quadprog", *, predict: bool = True,
-                 **options: Any) -> None:
-        super().__init__(solver, **options)
-        self.predict = bool(predict)
-        self.predicted = PredictedStages(self.feas_tol)
-        #: which cascade answered the last call: ``"predicted"`` or ``"nullspace"``
-        self.method = ""
-
-    @property
-    def methods(self) -> dict[str, int]:
-        """How many calls each cascade answered."""
-        return self.predicted.counts
-
-    def reset(self) -> None:
-        super().reset()
-        self.predicted.reset()
 
     # ------------------------------------------------------------------ coefficients
     @staticmethod
@@ -179,11 +161,9 @@ class GeneralizedHierarchicalStrategy(PrioritizationStrategy):
         if plan and self.predict and self.predicted.ready():
             solved = self._solve_predicted(problem, terms, a, plan, names, started)
             if solved is not None:
-                self.method = "predicted"
-                self.predicted.answered(True)
+                self._answered(True)
                 return solved
-        self.method = "nullspace"
-        self.predicted.answered(False)
+        self._answered(False)
         begun = self._start(problem)
         if isinstance(begun, PrioritizedSolution):
             return begun

@@ -47,19 +47,18 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
 from ._engine import reduced_cost
-from ._predicted import PredictedStages, held_rows, stage_problem
-from .base import PrioritizationStrategy
+from ._predicted import held_rows, stage_problem
+from .base import CascadeStrategy
 from .problem import PrioritizedProblem, PrioritizedSolution, Rows, StageReport
 
 __all__ = ["HierarchicalStrategy"]
 
 
-class HierarchicalStrategy(PrioritizationStrategy):
+class HierarchicalStrategy(CascadeStrategy):
     """The strict cascade of the module documentation.
 
     Args:
@@ -67,25 +66,8 @@ class HierarchicalStrategy(PrioritizationStrategy):
             higher levels' task values held as equalities (see "Predicted cascade" in the
             module documentation); the nullspace cascade runs whenever a level's
             prediction is not its optimum.
-        Other arguments: see :class:`~ocra_optim.prioritization.base.PrioritizationStrategy`.
+        Other arguments: see :class:`~ocra_optim.prioritization.base.CascadeStrategy`.
     """
-
-    def __init__(self, solver: str = "quadprog", *, predict: bool = True,
-                 **options: Any) -> None:
-        super().__init__(solver, **options)
-        self.predict = bool(predict)
-        self.predicted = PredictedStages(self.feas_tol)
-        #: which cascade answered the last call: ``"predicted"`` or ``"nullspace"``
-        self.method = ""
-
-    @property
-    def methods(self) -> dict[str, int]:
-        """How many calls each cascade answered."""
-        return self.predicted.counts
-
-    def reset(self) -> None:
-        super().reset()
-        self.predicted.reset()
 
     def solve(
         self, problem: PrioritizedProblem, levels: Sequence[Rows],
@@ -102,11 +84,9 @@ class HierarchicalStrategy(PrioritizationStrategy):
         if self.predict and self.predicted.ready():
             solved = self._solve_predicted(problem, levels, names, started)
             if solved is not None:
-                self.method = "predicted"
-                self.predicted.answered(True)
+                self._answered(True)
                 return solved
-        self.method = "nullspace"
-        self.predicted.answered(False)
+        self._answered(False)
         return self._solve_nullspace(problem, levels, names, started)
 
     # ------------------------------------------------------------------ predicted cascade
