@@ -95,7 +95,8 @@ def rotation_error(R_des: np.ndarray, R: np.ndarray, out: np.ndarray) -> None:
     c = 0.5 * (m[0, 0] + m[1, 1] + m[2, 2] - 1.0)
     theta = math.atan2(s, c)
     if theta < math.pi - 0.1:
-        # theta / (2 sin theta), its series below 1e-4 rad (error ~ theta^4 / 2 0 0)
+        # theta / (2 sin theta); below 1e-4 rad its series (the next term, 7 theta^4 / 720,
+        # is below 1e-18)
         k = 0.5 + theta * theta / 12.0 if theta < 1e-4 else 0.5 * theta / s
         out[0] = k * ax
         out[1] = k * ay
