@@ -61,6 +61,15 @@ class QPProblem:
     def check(self) -> None:
         """Raise :class:`~ocra_utils.ShapeError` if the arrays do not fit together."""
         n = self.H.shape[0]
+        m_eq, m_in = self.A.shape[0], self.C.shape[0]
+        if (  # the common case in one expression; the messages below say what is wrong
+            self.H.shape == (n, n) and self.g.shape == (n,) and self.A.shape == (m_eq, n)
+            and self.b.shape == (m_eq,) and self.C.shape == (m_in, n)
+            and self.l.shape == (m_in,) and self.u.shape == (m_in,)
+            and (self.lb is None or self.lb.shape == (n,))
+            and (self.ub is None or self.ub.shape == (n,))
+        ):
+            return
         expect = {
             "H": (self.H.shape, (n, n)),
             "g": (self.g.shape, (n,)),

@@ -351,3 +351,14 @@ def test_the_predicted_generalized_cascade_is_the_nullspace_one(coefficients):
         predicted += fast.methods["predicted"]
         assert slow.methods["predicted"] == 0
     assert predicted >= 0.5 * 4 * 5
+
+
+def test_residual_norms_of_slices_and_index_groups_agree():
+    problem, levels = random_problem(2, n=20)
+    x = np.random.default_rng(2).normal(size=problem.n)
+    as_indices = [np.arange(problem.m)[rows] for rows in levels]
+    fast = problem.residual_norms(x, levels)
+    slow = problem.residual_norms(x, as_indices)
+    np.testing.assert_allclose(fast, slow, rtol=1e-12)
+    np.testing.assert_allclose(fast, [problem.residual_norm(x, rows) for rows in levels],
+                               rtol=1e-12)

@@ -198,6 +198,9 @@ class CascadeController(TransitionsMixin, WholeBodyController):
     def _stage_timing_key(self, label: str) -> str:
         """The timings key a stage's seconds are added to."""
 
+    #: whether the strategy's solution residuals are per level, in level order
+    _groups_are_levels = False
+
     def _components(self) -> list[tuple[Hashable | None, float]]:
         if not self._blend_old:
             return [(None, 1.0)]
@@ -252,8 +255,11 @@ class CascadeController(TransitionsMixin, WholeBodyController):
         single = x is live.x
         info["primal_residual"] = (live.primal_residual if single
                                    else problem.base.primal_residual(x))
-        info["level_residuals"] = problem.residual_norms(x, [rows for _lv, rows in
-                                                             self._level_rows])
+        if single and self._groups_are_levels:  # the strategy computed them already
+            info["level_residuals"] = list(live.residuals)
+        else:
+            info["level_residuals"] = problem.residual_norms(x, [rows for _lv, rows in
+                                                                 self._level_rows])
         info["note"] = "; ".join(notes)
         self.problem = problem
         return x, info
@@ -311,6 +317,9 @@ class HocraController(CascadeController):
         model.update(q, v)
         result = ctrl.compute()   # result.level_residuals, result.timings["level1"]
     """
+
+    #: the strategy's residual groups are the levels (its residuals are the levels')
+    _groups_are_levels = True
 
     def _new_strategy(self, **options: Any) -> PrioritizationStrategy:
         return HierarchicalStrategy(self.solver_name, predict=self.predict_active_set,

@@ -20,10 +20,12 @@ are given as *row selections*: a ``slice`` or an integer index array into the ta
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from ocra_utils import ShapeError
 
@@ -79,9 +81,14 @@ class PrioritizedProblem:
                 )
 
     def residual_norms(self, x: np.ndarray, groups: Sequence[Rows]) -> list[float]:
-        """:meth:`residual_norm` of each group of rows, with one product ``A x``."""
+        """:meth:`residual_norm` of each group of rows, with one pass over ``A``."""
         if not groups:
             return []
+        m = self.A.shape[0]
+        spans = [rows.indices(m) for rows in groups if isinstance(rows, slice)]
+        if len(spans) == len(groups) and all(step == 1 for _, _, step in spans):
+            bounds = np.array([(start, stop) for start, stop, _ in spans], dtype=np.intp)
+            return _slice_residual_norms(self.A, self.r, self.w, x, bounds).tolist()
         e = self.A @ x
         e -= self.r
         e *= e
@@ -151,3 +158,19 @@ class PrioritizedSolution:
     def ok(self) -> bool:
         """True when ``x`` is usable."""
         return self.status.ok
+
+
+@njit(cache=True)
+def _slice_residual_norms(A: np.ndarray, r: np.ndarray, w: np.ndarray, x: np.ndarray,
+                          bounds: np.ndarray) -> np.ndarray:
+    """``sqrt(sum w (A x - r)^2)`` over the rows ``bounds[i, 0]:bounds[i, 1]`` of each group."""
+    out = np.empty(bounds.shape[0])
+    for g in range(bounds.shape[0]):
+        total = 0.0
+        for i in range(bounds[g, 0], bounds[g, 1]):
+            s = -r[i]
+            for j in range(A.shape[1]):
+                s += A[i, j] * x[j]
+            total += w[i] * s * s
+        out[g] = math.sqrt(total)
+    return out
