@@ -41,7 +41,17 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["OK", "check_solution", "solve_on_active_set"]
+__all__ = [
+    "DEPENDENT_ROWS",
+    "INFINITE_SIDE",
+    "NOT_POSITIVE_DEFINITE",
+    "OK",
+    "TOO_MANY_ROWS",
+    "VIOLATED",
+    "WRONG_SIGN",
+    "check_solution",
+    "solve_on_active_set",
+]
 
 _FAST = {"reassoc", "contract"}
 
