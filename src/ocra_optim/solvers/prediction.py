@@ -81,12 +81,12 @@ class ActiveSetPredictor:
     def __init__(self, *, tol: float = 1e-9, dual_tol: float = 1e-9,
                  active_tol: float = 1e-8, margin: float = 1e-3, max_updates: int = 3) -> None:
         self.tol = float(tol)
-        self.max_updates = int(max_updates)
-        #: changes of the held set the last accepted prediction needed
-        self.updates = 0
         self.dual_tol = float(dual_tol)
         self.active_tol = float(active_tol)
         self.margin = float(margin)
+        self.max_updates = int(max_updates)
+        #: changes of the held set the last accepted prediction needed
+        self.updates = 0
         self._size = (-1, -1)
         self._key: tuple[int, int, int, bool] = (-1, -1, -1, False)
         # two activity buffers: the last solution's and the one being checked
