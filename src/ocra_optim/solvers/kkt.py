@@ -51,6 +51,7 @@ __all__ = [
     "WRONG_SIGN",
     "check_solution",
     "solve_on_active_set",
+    "warm_up",
 ]
 
 _FAST = {"reassoc", "contract"}
@@ -435,3 +436,28 @@ def solve_on_active_set(
         return VIOLATED, 0.0, 0.0, 0, 0, 0, -1, 0.0
     residual = max(residual, -worst, -worst_b, 0.0)
     return OK, residual, objective, n_act, n_bact, n_near, -1, 0.0
+
+
+_warm = False
+
+
+def warm_up() -> None:
+    """Compile (first run after installing) or load (later runs) both kernels now, on a
+    tiny problem with the argument types a controller passes, so that the first
+    prediction of a control loop does not pay for it. Done once per process."""
+    global _warm
+    if _warm:
+        return
+    _warm = True
+    n, m = 2, 1
+    H, g = np.eye(n), np.zeros(n)
+    A, b = np.zeros((0, n)), np.zeros(0)
+    C, l, u = np.ones((m, n)), np.full(m, -1.0), np.ones(m)
+    none = np.zeros(0)
+    held_rows, held_side = np.zeros(0, dtype=np.intp), np.zeros(0)
+    outputs = (np.zeros(m), np.zeros(m, dtype=np.intp), np.zeros(m),
+               np.zeros(n, dtype=np.intp), np.zeros(n), np.zeros(m, dtype=np.intp))
+    solve_on_active_set(H, g, A, b, C, l, u, none, none, held_rows, held_side, held_rows,
+                        held_side, 1e-9, 1e-9, 1e-8, 1e-3, np.zeros((n, n)), np.zeros(n),
+                        *outputs)
+    check_solution(C, l, u, none, none, A, b, np.zeros(n), 1e-8, 1e-3, *outputs)

@@ -36,7 +36,7 @@ from scipy.optimize import nnls
 
 from ..problem import QPProblem
 from ..solution import QPSolution, SolveStatus
-from .kkt import OK, VIOLATED, WRONG_SIGN, check_solution, solve_on_active_set
+from .kkt import OK, VIOLATED, WRONG_SIGN, check_solution, solve_on_active_set, warm_up
 
 __all__ = ["ActiveSetPredictor"]
 
@@ -101,6 +101,7 @@ class ActiveSetPredictor:
         #: the code of the last :meth:`solve`'s first attempt, on the set held before any
         #: change (a structural failure there would recur next cycle)
         self.first_code = -1
+        warm_up()  # compiled or loaded now, not in the middle of a control loop
 
     def reset(self) -> None:
         """Forget the last solution."""
