@@ -24,6 +24,8 @@ are shared and noisy: compare side by side). ``--json`` prints one JSON object i
     python bench/cycle.py --controllers wocra hocra hybrid --solvers daqp
     python bench/cycle.py --solvers daqp --formulations reduced --cycles 5000
     python bench/cycle.py --solvers daqp --formulations reduced --predict on off
+    python bench/cycle.py --solvers daqp --formulations reduced --predict on off \\
+        --plot docs/img/prediction.png
     python bench/cycle.py --json
 """
 
@@ -63,6 +65,8 @@ def run(controller: str, solver: str, formulation: str, cycles: int,
     w = 2 * math.pi * 0.5
     fallbacks = 0
     err2 = 0.0
+    strategy = getattr(ctrl, "strategy", None)  # cascades count their own predictions
+    backend = np.zeros(cycles, dtype=bool)  # cycles the prediction did not answer
     for k in range(cycles):
         t = k * dt
         s, c = math.sin(w * t), math.cos(w * t)
@@ -78,15 +82,48 @@ def run(controller: str, solver: str, formulation: str, cycles: int,
             if key.startswith("level"):
                 levels.setdefault(key, np.zeros(cycles))[k] = value
         fallbacks += not result.ok
+        method = strategy.method if strategy is not None else ctrl.solver.stage
+        backend[k] = method not in ("predicted", "")
         err2 += float(np.sum((model.com - com.desired_position) ** 2))
         v = v + result.dv * dt
         q = pin.integrate(model.model, q, v * dt)
-    strategy = getattr(ctrl, "strategy", None)  # cascades count their own predictions
     stages = getattr(strategy, "methods", None) if strategy is not None else ctrl.solver.stages
     used = sum(stages.values()) if stages else 0
     predicted = 100.0 * stages["predicted"] / used if used else float("nan")
     return {"samples": {**samples, **dict(sorted(levels.items()))}, "fallbacks": fallbacks,
-            "com_rms_mm": 1e3 * math.sqrt(err2 / cycles), "predicted_pct": predicted}
+            "com_rms_mm": 1e3 * math.sqrt(err2 / cycles), "predicted_pct": predicted,
+            "backend": backend}
+
+
+def plot_cycles(runs: dict[str, dict[str, object]], path: str) -> None:
+    """Cycle time against cycle index for each configuration, the cycles that the backend
+    answered (not the prediction) marked; saved to ``path`` (matplotlib, Agg)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10, 4.5), dpi=110)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    for name, out in runs.items():
+        us = out["samples"]["cycle"] * 1e6  # type: ignore[index]
+        line = ax.plot(us, lw=0.6, label=f"{name}: median {np.median(us):.0f} us")[0]
+        marks = np.flatnonzero(out["backend"])  # type: ignore[arg-type]
+        if marks.size and marks.size < us.size:
+            ax.plot(marks, us[marks], "o", ms=3, color=line.get_color(), mfc="none")
+    ax.axhline(400, color="k", lw=0.8, ls="--", label="goal 400 us")
+    ax.set_yscale("log")
+    top = 5000.0  # the first cycles of a process (kernel loads, workspaces) go above
+    first = max(float(out["samples"]["cycle"][0]) * 1e6 for out in runs.values())  # type: ignore[index]
+    ax.set_ylim(200.0, top)
+    if first > top:
+        ax.text(0.01, 0.97, f"first cycle: up to {first / 1e3:.0f} ms (off the scale)",
+                transform=ax.transAxes, fontsize=8, va="top")
+    ax.set_xlabel("cycle (1 ms each)")
+    ax.set_ylabel("model update + compute() [us]")
+    ax.set_title("iCub standing: cycle time; circles: cycles the QP backend answered")
+    ax.legend(fontsize=8, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path)
 
 
 def summarize(samples: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
@@ -108,10 +145,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--predict", nargs="*", default=["on"], choices=["on", "off"],
                         help="solve on the predicted active set first (WOCRA; default on)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--plot", metavar="PNG", help="plot the cycle times to this file")
     args = parser.parse_args(argv)
     installed = available_solvers()
     solvers = args.solvers or [s for s in ("daqp", "proxsuite", "quadprog") if s in installed]
     results = {}
+    runs: dict[str, dict[str, object]] = {}
     for controller in args.controllers:
         for solver in solvers:
             for formulation in args.formulations:
@@ -121,12 +160,15 @@ def main(argv: list[str] | None = None) -> int:
                     name = f"{controller}/{solver}/{formulation}"
                     if len(args.predict) > 1 or predict == "off":
                         name += f"/predict-{predict}"
+                    runs[name] = out
                     results[name] = {
                         **summarize(out["samples"]),
                         "fallbacks": out["fallbacks"],
                         "com_rms_mm": out["com_rms_mm"],
                         "predicted_pct": out["predicted_pct"],
                     }
+    if args.plot:
+        plot_cycles(runs, args.plot)
     if args.json:
         json.dump({"cycles": args.cycles, "configurations": results}, sys.stdout, indent=1)
         print()
