@@ -92,6 +92,7 @@ class DemoSummary:
     max_eom_residual: float
     cycle_median_us: float
     cycle_p95_us: float
+    predicted_share: float = float("nan")  # cycles answered by the predicted active set
     extra: dict[str, float] = field(default_factory=dict)
 
     def table(self) -> str:
@@ -106,6 +107,7 @@ class DemoSummary:
             ("largest |tau| / tau_max", f"{self.max_torque_ratio:.2f}"),
             ("largest EoM residual", f"{self.max_eom_residual:.1e} (relative)"),
             ("QP fallbacks", f"{self.fallbacks}"),
+            ("predicted active set", f"{100 * self.predicted_share:.1f} % of the cycles"),
             ("cycle time (model + control)", f"median {self.cycle_median_us:.0f} us, "
                                              f"p95 {self.cycle_p95_us:.0f} us"),
         ]
@@ -171,6 +173,9 @@ def run_standing_demo(
         v = v + result.dv * dt
         q = pin.integrate(model.model, q, v * dt)
     at2 = min(cycles - 1, round(2.0 / dt))
+    strategy = getattr(ctrl, "strategy", None)  # cascades count their own predictions
+    counts = getattr(strategy, "methods", None) or getattr(ctrl.solver, "stages", {})
+    answered = sum(counts.values())
     return DemoSummary(
         duration=cycles * dt, cycles=cycles,
         com_rms_error=float(np.sqrt(np.mean(com_err**2))), com_max_error=float(com_err.max()),
@@ -179,6 +184,7 @@ def run_standing_demo(
         fallbacks=fallbacks, max_eom_residual=eom,
         cycle_median_us=float(np.median(times) * 1e6),
         cycle_p95_us=float(np.percentile(times, 95) * 1e6),
+        predicted_share=counts.get("predicted", 0) / answered if answered else float("nan"),
     )
 
 
@@ -187,7 +193,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="ocra-demo", description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds")
     parser.add_argument("--solver", default="daqp")
-    parser.add_argument("--formulation", default="reduced", choices=["full", "reduced"])
+    parser.add_argument("--formulation", default="reduced",
+                        choices=["full", "reduced", "acc_force"])
     parser.add_argument("--log", help="save the telemetry to this .npz file")
     parser.add_argument("--plot", help="plot the telemetry to this .png file")
     args = parser.parse_args(argv)

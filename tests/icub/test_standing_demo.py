@@ -19,13 +19,14 @@ def test_icub_standing_closed_loop_5s():
     assert summary.hand_error_at_2s < 1e-2
     assert summary.max_torque_ratio <= 1.0 + 1e-9
     assert summary.max_eom_residual < 1e-8
+    assert summary.predicted_share > 0.95  # the backend answers only where the set changes
 
 
 def test_demo_command_writes_log_and_plot(tmp_path, capsys):
     log, png = tmp_path / "run.npz", tmp_path / "run.png"
     assert main(["--duration", "0.3", "--log", str(log), "--plot", str(png)]) == 0
     out = capsys.readouterr().out
-    assert "CoM tracking error" in out and "cycle time" in out
+    assert "CoM tracking error" in out and "cycle time" in out and "predicted" in out
     data = Recorder.load(log)
     assert data["tau"].shape == (300, 32)
     assert png.stat().st_size > 10_000
