@@ -11,14 +11,17 @@ controller uses the binary coefficients these levels give). Each configuration r
 phase the median and the 95th percentile in microseconds:
 
 * ``model``: ``RobotModel.update`` (one Pinocchio pass),
-* ``tasks``: task and contact updates,
+* ``tasks``: task and contact updates (and the reduced formulation's map ``T``),
 * ``assembly``: QP assembly,
 * ``solve``: the solver adapter call,
 * ``cycle``: model + everything ``compute()`` does (what a 1 kHz loop must fit in),
 * ``level0``, ``level1``... (hierarchical controllers): each level's reduction and solve.
 
+The ``predicted`` column is the share of cycles answered by the predicted active set (see
+``docs/formulation.md``); ``--predict on off`` runs each configuration with and without it.
 The baseline of the ratio column is the first configuration of the same run (the machines
-are shared and noisy: compare side by side). ``--json`` prints one JSON object instead.
+are shared and noisy: compare side by side). ``--json`` prints one JSON object instead;
+``--plot FILE`` draws every cycle's time, the cycles the backend answered marked.
 
     python bench/cycle.py                       # WOCRA, all installed solvers, both formulations
     python bench/cycle.py --controllers wocra hocra hybrid --solvers daqp
