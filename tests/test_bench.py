@@ -1,0 +1,43 @@
+"""The benchmark scripts run and print what their documentation says (a few cycles)."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / "bench"
+
+
+def _script(name: str):
+    spec = importlib.util.spec_from_file_location(f"bench_{name}", BENCH / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    assert spec.loader is not None
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_cycle_json_and_plot(tmp_path, capsys):
+    cycle = _script("cycle")
+    png = tmp_path / "cycles.png"
+    assert cycle.main(["--controllers", "wocra", "hocra", "--solvers", "daqp",
+                       "--formulations", "reduced", "--predict", "on", "off",
+                       "--cycles", "30", "--json", "--plot", str(png)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    configs = out["configurations"]
+    assert set(configs) == {"wocra/daqp/reduced/predict-on", "wocra/daqp/reduced/predict-off",
+                            "hocra/daqp/reduced/predict-on", "hocra/daqp/reduced/predict-off"}
+    for name, r in configs.items():
+        assert r["cycle"]["median_us"] > 0 and r["fallbacks"] == 0
+        assert (r["predicted_pct"] > 50) == name.endswith("predict-on")
+    assert png.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("config", ["hocra", "hybrid-soft"])
+def test_priorities_table(config, capsys):
+    priorities = _script("priorities")
+    assert priorities.main(["--cycles", "20", "--configs", config]) == 0
+    out = capsys.readouterr().out
+    assert "wocra" in out and config in out
