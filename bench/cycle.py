@@ -68,7 +68,6 @@ def run(controller: str, solver: str, formulation: str, cycles: int,
     w = 2 * math.pi * 0.5
     fallbacks = 0
     err2 = 0.0
-    strategy = getattr(ctrl, "strategy", None)  # cascades count their own predictions
     backend = np.zeros(cycles, dtype=bool)  # cycles the prediction did not answer
     for k in range(cycles):
         t = k * dt
@@ -85,14 +84,13 @@ def run(controller: str, solver: str, formulation: str, cycles: int,
             if key.startswith("level"):
                 levels.setdefault(key, np.zeros(cycles))[k] = value
         fallbacks += not result.ok
-        method = strategy.method if strategy is not None else ctrl.solver.stage
-        backend[k] = method not in ("predicted", "")
+        backend[k] = not ctrl.last_predicted
         err2 += float(np.sum((model.com - com.desired_position) ** 2))
         v = v + result.dv * dt
         q = pin.integrate(model.model, q, v * dt)
-    stages = getattr(strategy, "methods", None) if strategy is not None else ctrl.solver.stages
-    used = sum(stages.values()) if stages else 0
-    predicted = 100.0 * stages["predicted"] / used if used else float("nan")
+    counts = ctrl.prediction_counts
+    used = sum(counts.values())
+    predicted = 100.0 * counts["predicted"] / used if used else float("nan")
     return {"samples": {**samples, **dict(sorted(levels.items()))}, "fallbacks": fallbacks,
             "com_rms_mm": 1e3 * math.sqrt(err2 / cycles), "predicted_pct": predicted,
             "backend": backend}

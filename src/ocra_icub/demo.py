@@ -173,8 +173,7 @@ def run_standing_demo(
         v = v + result.dv * dt
         q = pin.integrate(model.model, q, v * dt)
     at2 = min(cycles - 1, round(2.0 / dt))
-    strategy = getattr(ctrl, "strategy", None)  # cascades count their own predictions
-    counts = getattr(strategy, "methods", None) or getattr(ctrl.solver, "stages", {})
+    counts = ctrl.prediction_counts
     answered = sum(counts.values())
     return DemoSummary(
         duration=cycles * dt, cycles=cycles,
@@ -184,7 +183,7 @@ def run_standing_demo(
         fallbacks=fallbacks, max_eom_residual=eom,
         cycle_median_us=float(np.median(times) * 1e6),
         cycle_p95_us=float(np.percentile(times, 95) * 1e6),
-        predicted_share=counts.get("predicted", 0) / answered if answered else float("nan"),
+        predicted_share=counts["predicted"] / answered if answered else float("nan"),
     )
 
 

@@ -67,3 +67,23 @@ def test_an_unloaded_sole_corner_keeps_the_prediction_exact():
     assert reference.ok
     tau_ref = reference.x[: model.na]
     np.testing.assert_allclose(result.tau, tau_ref, atol=1e-6 * max(1.0, np.abs(tau_ref).max()))
+
+
+def test_prediction_counts_of_both_kinds_of_controller():
+    import numpy as np
+
+    from ocra_control import HocraController, WocraController
+    from ocra_icub import load_model
+    from ocra_icub.demo import build_standing_controller
+
+    model = load_model()
+    for cls in (WocraController, HocraController):
+        model.update(model.home, np.zeros(model.nv))
+        ctrl = build_standing_controller(model, cls, solver="daqp")
+        assert ctrl.prediction_counts == {"predicted": 0, "backend": 0}
+        for _ in range(5):
+            model.update(model.home, np.zeros(model.nv))
+            assert ctrl.compute().ok
+        counts = ctrl.prediction_counts
+        assert sum(counts.values()) == 5 and counts["backend"] >= 1  # the first cycle
+        assert ctrl.last_predicted == (counts["predicted"] > 0)

@@ -527,6 +527,21 @@ class WholeBodyController(abc.ABC):
     def _reset_solvers(self) -> None:
         self.solver.reset()
 
+    @property
+    def prediction_counts(self) -> dict[str, int]:
+        """How many solves the predicted active set answered (``"predicted"``) and how many
+        went to the backend (``"backend"``), since the solver was made."""
+        stages = getattr(self.solver, "stages", None)  # a WorkingSetSolver counts them
+        if not stages:
+            return {"predicted": 0, "backend": 0}
+        predicted = stages.get("predicted", 0)
+        return {"predicted": predicted, "backend": sum(stages.values()) - predicted}
+
+    @property
+    def last_predicted(self) -> bool:
+        """Whether the predicted active set answered the last solve."""
+        return getattr(self.solver, "stage", "") == "predicted"
+
     def describe_tasks(self) -> list[dict[str, object]]:
         """One plain description per task (see :meth:`Task.describe`)."""
         return [t.describe() for t in self._tasks.values()]

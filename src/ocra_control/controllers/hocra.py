@@ -117,6 +117,20 @@ class CascadeController(TransitionsMixin, WholeBodyController):
         return self._strategy_for_slot(0)
 
     @property
+    def prediction_counts(self) -> dict[str, int]:
+        """How many cycles the predicted cascade answered (``"predicted"``) and how many the
+        nullspace cascade (``"backend"``), for the live configuration's strategy."""
+        methods = getattr(self.strategy, "methods", None)
+        if not methods:
+            return {"predicted": 0, "backend": 0}
+        return {"predicted": methods["predicted"], "backend": methods["nullspace"]}
+
+    @property
+    def last_predicted(self) -> bool:
+        """Whether the predicted cascade answered the last cycle."""
+        return getattr(self.strategy, "method", "") == "predicted"
+
+    @property
     def fast_path(self) -> bool:
         """Whether stages try their unconstrained minimiser before the QP backend."""
         return self._fast_path
