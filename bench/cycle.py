@@ -52,23 +52,15 @@ PHASES = ("model", "tasks", "assembly", "solve", "cycle")
 CONTROLLERS = {"wocra": WocraController, "hocra": HocraController, "hybrid": HybridController}
 
 
-def run(controller: str, solver: str, formulation: str, cycles: int,
-        dt: float = 1e-3, predict: bool = True) -> dict[str, object]:
-    """Run one configuration; return per-phase samples [s] and a tracking check."""
-    model = load_model()
-    q, v = model.home.copy(), np.zeros(model.nv)
-    model.update(q, v)
-    ctrl = build_standing_controller(model, CONTROLLERS[controller], solver=solver,
-                                     formulation=formulation, dt=dt,
-                                     predict_active_set=predict)
+def sway(model, ctrl, cycles: int, dt: float = 1e-3):
+    """The benchmarks' closed loop from the model's current state: the CoM target sways
+    +-3 cm sideways at 0.5 Hz. Yields ``(k, result, seconds)`` after each cycle
+    (``seconds``: ``model.update`` plus ``compute()``), then integrates the QP's own
+    accelerations."""
+    q, v = model.q.copy(), model.v.copy()
     com = ctrl.get_task("com")
     com0 = model.com.copy()
-    samples = {p: np.zeros(cycles) for p in PHASES}
-    levels: dict[str, np.ndarray] = {}
     w = 2 * math.pi * 0.5
-    fallbacks = 0
-    err2 = 0.0
-    backend = np.zeros(cycles, dtype=bool)  # cycles the prediction did not answer
     for k in range(cycles):
         t = k * dt
         s, c = math.sin(w * t), math.cos(w * t)
@@ -77,7 +69,31 @@ def run(controller: str, solver: str, formulation: str, cycles: int,
         t0 = time.perf_counter()
         model.update(q, v)
         result = ctrl.compute()
-        samples["cycle"][k] = time.perf_counter() - t0
+        yield k, result, time.perf_counter() - t0
+        v = v + result.dv * dt
+        q = pin.integrate(model.model, q, v * dt)
+
+
+def com_error2(model, ctrl) -> float:
+    """Squared CoM tracking error at the model's current state [m^2]."""
+    return float(np.sum((model.com - ctrl.get_task("com").desired_position) ** 2))
+
+
+def run(controller: str, solver: str, formulation: str, cycles: int,
+        dt: float = 1e-3, predict: bool = True) -> dict[str, object]:
+    """Run one configuration; return per-phase samples [s] and a tracking check."""
+    model = load_model()
+    model.update(model.home, np.zeros(model.nv))
+    ctrl = build_standing_controller(model, CONTROLLERS[controller], solver=solver,
+                                     formulation=formulation, dt=dt,
+                                     predict_active_set=predict)
+    samples = {p: np.zeros(cycles) for p in PHASES}
+    levels: dict[str, np.ndarray] = {}
+    fallbacks = 0
+    err2 = 0.0
+    backend = np.zeros(cycles, dtype=bool)  # cycles the prediction did not answer
+    for k, result, seconds in sway(model, ctrl, cycles, dt):
+        samples["cycle"][k] = seconds
         for phase in ("model", "tasks", "assembly", "solve"):
             samples[phase][k] = result.timings.get(phase, 0.0)
         for key, value in result.timings.items():
@@ -85,9 +101,7 @@ def run(controller: str, solver: str, formulation: str, cycles: int,
                 levels.setdefault(key, np.zeros(cycles))[k] = value
         fallbacks += not result.ok
         backend[k] = not ctrl.last_predicted
-        err2 += float(np.sum((model.com - com.desired_position) ** 2))
-        v = v + result.dv * dt
-        q = pin.integrate(model.model, q, v * dt)
+        err2 += com_error2(model, ctrl)
     counts = ctrl.prediction_counts
     used = sum(counts.values())
     predicted = 100.0 * counts["predicted"] / used if used else float("nan")

@@ -35,11 +35,9 @@ import argparse
 import json
 import math
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from ocra_control import (
     HocraController,
@@ -50,7 +48,7 @@ from ocra_icub import load_model
 from ocra_icub.demo import build_standing_controller
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from cycle import summarize  # the same statistics as bench/cycle.py
+from cycle import com_error2, summarize, sway  # the same loop and statistics as cycle.py
 
 LEVELS = {"com": 0, "r_hand": 1, "l_hand": 1, "posture": 2, "torso": 2}
 PHASES = ("level0", "level1", "level2", "assembly", "solve", "cycle")
@@ -80,32 +78,19 @@ def run(config: str, cycles: int, solver: str, formulation: str,
         dt: float = 1e-3) -> dict[str, object]:
     """Run one configuration; return per-phase samples [s] and tracking figures."""
     model = load_model()
-    q, v = model.home.copy(), np.zeros(model.nv)
-    model.update(q, v)
+    model.update(model.home, np.zeros(model.nv))
     ctrl = build(model, config, solver, formulation)
-    com = ctrl.get_task("com")
-    com0 = model.com.copy()
     samples = {p: np.zeros(cycles) for p in PHASES}
-    w = 2 * math.pi * 0.5
     fallbacks, qp_levels, err2 = 0, 0, 0.0
-    for k in range(cycles):
-        t = k * dt
-        s, c = math.sin(w * t), math.cos(w * t)
-        com.set_desired(com0 + np.array((0.0, 0.03 * s, 0.0)), (0.0, 0.03 * w * c, 0.0),
-                        (0.0, -0.03 * w * w * s, 0.0))
-        t0 = time.perf_counter()
-        model.update(q, v)
-        result = ctrl.compute()
-        samples["cycle"][k] = time.perf_counter() - t0
+    for k, result, seconds in sway(model, ctrl, cycles, dt):
+        samples["cycle"][k] = seconds
         for phase in PHASES[:-1]:
             samples[phase][k] = result.timings.get(phase, 0.0)
         fallbacks += not result.ok
         solution = getattr(ctrl, "last_solution", None)
         if solution is not None:
             qp_levels += sum(stage.qp for stage in solution.stages)
-        err2 += float(np.sum((model.com - com.desired_position) ** 2))
-        v = v + result.dv * dt
-        q = pin.integrate(model.model, q, v * dt)
+        err2 += com_error2(model, ctrl)
     return {"samples": samples, "fallbacks": fallbacks, "qp_stages_per_cycle": qp_levels / cycles,
             "com_rms_mm": 1e3 * math.sqrt(err2 / cycles)}
 
