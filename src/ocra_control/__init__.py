@@ -19,6 +19,7 @@ from .controllers import (
 )
 from .formulation import Formulation
 from .model import RobotModel
+from .robot_interface import IntegratedRobot, RobotInterface
 from .tasks import (
     CartesianTask,
     CoMTask,
@@ -62,6 +63,7 @@ __all__ = [
     "FullPostureTask",
     "HocraController",
     "HybridController",
+    "IntegratedRobot",
     "JointLimits",
     "JointVelocityLimits",
     "LinearInterpolationTrajectory",
@@ -73,6 +75,7 @@ __all__ = [
     "PointContact",
     "PoseTask",
     "PositionTask",
+    "RobotInterface",
     "RobotModel",
     "Task",
     "TaskSet",
