@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -36,12 +37,13 @@ from numba import njit
 from ocra_utils import (
     InvalidValueError,
     ModelError,
+    ShapeError,
     UnknownFrameError,
     UnknownJointError,
     as_vector,
 )
 
-__all__ = ["RobotModel", "pinocchio_model_from_urdf"]
+__all__ = ["ContactSurface", "RobotModel", "pinocchio_model_from_urdf"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -60,6 +62,24 @@ def pinocchio_model_from_urdf(path: str | Path, floating_base: bool = True) -> p
         return pin.buildModelFromUrdf(str(path))
     except Exception as exc:  # pinocchio raises plain RuntimeError/ValueError
         raise ModelError(f"could not load URDF {str(path)!r}: {exc}") from exc
+
+
+@dataclass(frozen=True)
+class ContactSurface:
+    """A named flat surface of the robot that touches the environment (a sole, a palm).
+
+    Attributes:
+        frame: the frame of the surface: its origin on the contact plane, ``+z`` the outward
+            normal into the robot (a sole's ``z`` points up when the robot stands).
+        corners: ``(k, 3)`` corner points of the contact polygon in ``frame`` [m], all with
+            ``z = 0``: the points a planar contact's forces act at.
+        kind: what the surface is, e.g. ``"sole"`` (:attr:`RobotModel.sole_frames` lists
+            those) or ``"hand"``.
+    """
+
+    frame: str
+    corners: np.ndarray
+    kind: str = "sole"
 
 
 class _FrameCache:
@@ -197,6 +217,9 @@ class RobotModel:
         self.Minv = data.Minv
         self._gravity: np.ndarray | None = None
         self.mass = float(sum(inertia.mass for inertia in model.inertias))
+        #: Named contact surfaces (soles...), filled by the robot's loader through
+        #: :meth:`add_contact_surface`.
+        self.contact_surfaces: dict[str, ContactSurface] = {}
         self.update_time = 0.0
         self.updated = False
 
@@ -489,6 +512,50 @@ class RobotModel:
     def joint_velocities(self) -> np.ndarray:
         """Velocities of the actuated joints (na); a view into ``v`` (do not modify it)."""
         return self.v[self._base_dofs:]
+
+    def add_contact_surface(
+        self, name: str, frame: str, corners: npt.ArrayLike, kind: str = "sole"
+    ) -> ContactSurface:
+        """Declare a contact surface (see :class:`ContactSurface`); returns it.
+
+        Raises :class:`~ocra_utils.UnknownFrameError` for an unknown frame and
+        :class:`~ocra_utils.ShapeError`/:class:`~ocra_utils.InvalidValueError` for corners that
+        are not finite ``(k, 3)`` points (k >= 1) on the plane ``z = 0`` of the frame.
+        """
+        self.frame_id(frame)
+        pts = np.array(corners, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] < 1:
+            raise ShapeError(
+                f"corners of contact surface {name!r}: expected shape (k, 3), got {pts.shape}"
+            )
+        if not np.all(np.isfinite(pts)) or np.any(pts[:, 2] != 0.0):
+            raise InvalidValueError(
+                f"corners of contact surface {name!r}: expected finite points with z = 0 "
+                f"in frame {frame!r}, got {pts.tolist()}"
+            )
+        pts.flags.writeable = False
+        surface = ContactSurface(frame, pts, kind)
+        self.contact_surfaces[name] = surface
+        return surface
+
+    def contact_corners(self, frame: str) -> np.ndarray | None:
+        """The corners [m] of the contact surface attached to ``frame``, or ``None``."""
+        for surface in self.contact_surfaces.values():
+            if surface.frame == frame:
+                return surface.corners
+        return None
+
+    @property
+    def sole_frames(self) -> tuple[str, ...]:
+        """The frames of the contact surfaces of kind ``"sole"``, in declaration order."""
+        return tuple(s.frame for s in self.contact_surfaces.values() if s.kind == "sole")
+
+    @property
+    def sole_corners(self) -> dict[str, np.ndarray]:
+        """``{sole frame: (k, 3) corners [m] in that frame}`` of the soles (read-only arrays)."""
+        return {
+            s.frame: s.corners for s in self.contact_surfaces.values() if s.kind == "sole"
+        }
 
     def q_index(self, joint: str) -> int:
         """Index of a joint's position in ``q`` (-1 when the joint has nq != 1)."""

@@ -1,4 +1,7 @@
-"""ocra_icub: iCub for OCRA-Python (model, and in time the MuJoCo scene, server and clients)."""
+"""ocra_icub: iCub for OCRA-Python: the model, the MuJoCo simulation, the command-line tools.
+
+``ICubSim`` (MuJoCo) is imported on first use, so that the model alone loads without MuJoCo.
+"""
 
 from .model import (
     DEFAULT_VARIANT,
@@ -6,6 +9,7 @@ from .model import (
     ICUB_TORQUE_LIMITS,
     SOLE_CORNERS,
     SOLE_FRAMES,
+    SOLE_OFFSET,
     home_configuration,
     load_model,
     urdf_path,
@@ -17,7 +21,17 @@ __all__ = [
     "ICUB_TORQUE_LIMITS",
     "SOLE_CORNERS",
     "SOLE_FRAMES",
+    "SOLE_OFFSET",
+    "ICubSim",
     "home_configuration",
     "load_model",
     "urdf_path",
 ]
+
+
+def __getattr__(name: str):
+    if name == "ICubSim":
+        from .sim import ICubSim
+
+        return ICubSim
+    raise AttributeError(f"module 'ocra_icub' has no attribute {name!r}")

@@ -6,8 +6,14 @@ with
 * realistic torque limits: the URDF gives 37/55.5 Nm for the leg joints (kept) and a 50000 Nm
   placeholder for the others, replaced by :data:`ICUB_TORQUE_LIMITS` (the original OCRA server
   clamped every joint to 24 Nm instead);
-* the sole frames ``l_sole``/``r_sole`` and their corner points :data:`SOLE_CORNERS` (from the
-  URDF's foot collision boxes, 0.16 m x 0.072 m, in the sole frames: x forward, z up);
+* the contact surfaces ``l_sole``/``r_sole`` (:attr:`RobotModel.contact_surfaces`): the sole
+  frames and their corner points :data:`SOLE_CORNERS` (from the URDF's foot collision boxes,
+  0.16 m x 0.072 m, in the sole frames: x forward, z up);
+* sole frames on the sole's real contact plane: in the icub-models URDF the foot collision
+  box's bottom face (and the foot mesh) lies :data:`SOLE_OFFSET` = 10.5 mm below the
+  ``l_sole``/``r_sole`` frames, so :func:`load_model` moves both frames down by that much
+  along their z axis. The controller's sole frames and corners, the MuJoCo sole boxes of
+  :class:`~ocra_icub.ICubSim` and the floor are then one surface;
 * a home posture with both feet flat on the ground ``z = 0``, knees bent, the robot facing
   world +x (base yawed by pi: iCub's ``root_link`` has x backwards).
 """
@@ -29,6 +35,7 @@ __all__ = [
     "ICUB_TORQUE_LIMITS",
     "SOLE_CORNERS",
     "SOLE_FRAMES",
+    "SOLE_OFFSET",
     "home_configuration",
     "load_model",
     "urdf_path",
@@ -51,6 +58,11 @@ ICUB_TORQUE_LIMITS: dict[str, float] = {
 }
 
 SOLE_FRAMES = ("l_sole", "r_sole")
+
+#: Distance [m] from the URDF's ``l_sole``/``r_sole`` frames down to the bottom face of the
+#: foot collision box (box centre 10 mm below the frame, 1 mm thick). :func:`load_model`
+#: moves the sole frames down by this much, onto the surface that touches the floor.
+SOLE_OFFSET = 0.0105
 
 _SOLE_LENGTH, _SOLE_WIDTH, _SOLE_CENTER_X, _SOLE_CENTER_Y = 0.16, 0.072, 0.0265, 0.005
 
@@ -122,11 +134,14 @@ def load_model(
     pmodel.name = variant
     limits = {k: v for k, v in ICUB_TORQUE_LIMITS.items() if pmodel.existJointName(k)}
     limits.update(torque_limits or {})
+    for sole in SOLE_FRAMES:  # onto the contact plane (see SOLE_OFFSET)
+        frame = pmodel.frames[pmodel.getFrameId(sole)]
+        frame.placement = frame.placement * pin.SE3(np.eye(3), np.array((0, 0, -SOLE_OFFSET)))
     model = RobotModel(
         pmodel, name=variant, torque_limits=limits,
         home=home_configuration(pmodel, floating_base),
     )
-    model.sole_frames = SOLE_FRAMES  # type: ignore[attr-defined]
-    model.sole_corners = {k: v.copy() for k, v in SOLE_CORNERS.items()}  # type: ignore[attr-defined]
+    for sole in SOLE_FRAMES:
+        model.add_contact_surface(sole, sole, SOLE_CORNERS[sole], kind="sole")
     model.urdf_path = path  # type: ignore[attr-defined]
     return model

@@ -802,7 +802,7 @@ class _TaskReader:
                 continue
             points.append(tuple(float(c) for c in p))
         if not offsets and "frame" in self.fields:
-            corners = getattr(self.ctx.model, "sole_corners", {}).get(self.fields["frame"])
+            corners = self.ctx.model.contact_corners(self.fields["frame"])
             if corners is not None:
                 points = [tuple(float(c) for c in row) for row in np.asarray(corners)]
             else:

@@ -1,0 +1,172 @@
+"""The MuJoCo scene of iCub, built at run time from the same URDF as :func:`load_model`.
+
+:func:`build_scene` turns the ``icub-models`` URDF into a MuJoCo model with ``MjSpec``:
+
+* the root body gets a free joint (floating base) or stays welded to the world (fixed base);
+* one torque motor per actuated joint, named like the joint, control range
+  ``[-tau_max, tau_max]`` from the :class:`RobotModel` (the same limits as the controller's);
+* joint damping and armature set to :data:`JOINT_DAMPING` and :data:`ARMATURE` (both 0 by
+  default: the URDF's 1 Nm s/rad damping is not in Pinocchio's model, so a controller
+  would see it as an unmodelled torque; give non-zero values to study that mismatch);
+* collisions: only one box per sole against the floor (the URDF's mesh collisions cost
+  about 0.25 ms per step and are dropped). The box's bottom face is the plane of the
+  corrected sole frame (``z = 0``, see :data:`~ocra_icub.model.SOLE_OFFSET`) and its
+  footprint is the controller's four corners, so MuJoCo's box-plane contacts sit at the
+  corners. The box has zero mass and density: the sole bodies are massless in the URDF
+  and in Pinocchio, and must stay so;
+* the visual meshes (for rendering) unless ``visual=False``, a floor, a light;
+* timestep ``dt``, the ``implicitfast`` integrator, pyramidal friction cones.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+
+import mujoco
+import numpy as np
+
+from ocra_control import RobotModel
+from ocra_utils import InvalidValueError, ModelError
+
+from .model import SOLE_FRAMES, SOLE_OFFSET
+
+__all__ = [
+    "ARMATURE",
+    "FLOOR_FRICTION",
+    "JOINT_DAMPING",
+    "SOLE_BOX_THICKNESS",
+    "SOLE_SOLREF",
+    "build_scene",
+]
+
+#: Joint damping in the simulation [Nm s/rad] (the URDF says 1.0; Pinocchio models none).
+JOINT_DAMPING = 0.0
+#: Rotor inertia added to each joint [kg m^2] (MuJoCo's ``armature``; Pinocchio models none).
+ARMATURE = 0.0
+#: Sliding friction coefficient between the soles and the floor (rubber on a hard floor).
+#: The standing controller assumes a smaller one (0.3): a margin against slipping.
+FLOOR_FRICTION = 0.8
+#: Contact softness ``(time constant [s], damping ratio)`` of the sole/floor contacts.
+SOLE_SOLREF = (0.005, 1.0)
+#: Height of the sole collision boxes [m] (only their bottom face touches the floor).
+SOLE_BOX_THICKNESS = 0.02
+
+
+def _urdf_text(path: str) -> str:
+    """The URDF with ``package://`` resolved and MuJoCo's compiler options inserted."""
+    import icub_models
+
+    with open(path, encoding="utf-8") as f:
+        text = f.read()
+    meshes_root = os.path.abspath(os.path.join(str(icub_models.get_models_path()), "..", ".."))
+    text = text.replace("package://", meshes_root + os.sep)
+    options = ('<mujoco><compiler discardvisual="false" fusestatic="false" '
+               'strippath="false"/></mujoco>')
+    text, n = re.subn(r"(<robot\b[^>]*>)", lambda m: m.group(1) + options, text, count=1)
+    if n != 1:
+        raise ModelError(f"{path!r} has no <robot> element; expected a URDF file")
+    return text
+
+
+def build_scene(
+    model: RobotModel,
+    *,
+    dt: float = 1e-3,
+    visual: bool = True,
+    joint_damping: float = JOINT_DAMPING,
+    armature: float = ARMATURE,
+    friction: float = FLOOR_FRICTION,
+    solref: tuple[float, float] = SOLE_SOLREF,
+) -> mujoco.MjModel:
+    """The compiled MuJoCo model of ``model`` (an iCub from :func:`load_model`).
+
+    Args:
+        model: the robot the scene must match (its URDF, base type, torque limits, corners).
+        dt: the timestep [s].
+        visual: keep the visual meshes (for rendering; about 0.6 s more to build).
+        joint_damping: viscous damping of every joint [Nm s/rad].
+        armature: rotor inertia added to every joint [kg m^2].
+        friction: sole/floor sliding friction coefficient.
+        solref: sole/floor contact ``(time constant [s], damping ratio)``; the time constant
+            must be at least ``2 dt``.
+    """
+    path = getattr(model, "urdf_path", None)
+    if path is None:
+        raise ModelError(f"robot {model.name!r} has no urdf_path; expected a load_model() iCub")
+    for name, value in (("dt", dt), ("joint_damping", joint_damping), ("armature", armature),
+                        ("friction", friction)):
+        if not (np.isfinite(value) and value >= 0.0) or (name == "dt" and value == 0.0):
+            raise InvalidValueError(f"{name}: expected a finite value >= 0 (dt > 0), got {value}")
+    if not (np.isfinite(solref[0]) and solref[0] >= 2 * dt and solref[1] > 0):
+        raise InvalidValueError(
+            f"solref: expected (time constant >= 2 dt = {2 * dt}, damping ratio > 0), "
+            f"got {tuple(solref)}"
+        )
+    spec = mujoco.MjSpec.from_string(_urdf_text(path))
+    spec.modelname = model.name
+    spec.option.timestep = dt
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+
+    for geom in list(spec.geoms):  # no URDF collisions; visuals only if asked for
+        if geom.contype or geom.conaffinity or not visual:
+            spec.delete(geom)
+    if not visual:
+        for mesh in list(spec.meshes):
+            spec.delete(mesh)
+    for joint in spec.joints:
+        joint.damping = (joint_damping, 0.0, 0.0)  # MuJoCo 4: [linear, polynomial terms]
+        joint.armature = armature
+        joint.frictionloss = 0.0
+
+    root = spec.worldbody.first_body()
+    if model.floating_base:
+        root.add_freejoint(name="root")
+
+    sole_bodies = {b.name: b for b in spec.bodies if b.name in SOLE_FRAMES}
+    for sole in SOLE_FRAMES:
+        body = sole_bodies.get(sole)
+        if body is None:
+            raise ModelError(f"the URDF of {model.name!r} has no {sole!r} link")
+        # the frame onto the contact plane, as load_model() does for Pinocchio
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, body.quat)
+        body.pos = body.pos + rot.reshape(3, 3) @ np.array((0.0, 0.0, -SOLE_OFFSET))
+        corners = model.contact_surfaces[sole].corners
+        lo, hi = corners.min(axis=0), corners.max(axis=0)
+        half = 0.5 * (hi - lo)
+        body.add_geom(
+            name=f"{sole}_box", type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=(half[0], half[1], 0.5 * SOLE_BOX_THICKNESS),
+            pos=(0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * SOLE_BOX_THICKNESS),
+            mass=0.0, density=0.0,
+            contype=1 if model.floating_base else 0, conaffinity=0, condim=3,
+            friction=(friction, 0.005, 0.0001), solref=solref,
+            rgba=(0.15, 0.15, 0.15, 1.0), group=2,
+        )
+
+    spec.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D,
+                     builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, width=512, height=512,
+                     rgb1=(0.82, 0.84, 0.86), rgb2=(0.70, 0.72, 0.75))
+    spec.add_material(name="floor", texrepeat=(8, 8),
+                      textures=["", "grid"] + [""] * 8)
+    spec.worldbody.add_geom(
+        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=(0.0, 0.0, 0.05),
+        contype=0, conaffinity=1 if model.floating_base else 0, material="floor",
+        friction=(friction, 0.005, 0.0001), solref=solref,
+    )
+    spec.worldbody.add_light(pos=(0.0, -1.0, 3.0), dir=(0.0, 0.3, -1.0),
+                             diffuse=(0.8, 0.8, 0.8), castshadow=True)
+    spec.visual.global_.offwidth = 1280
+    spec.visual.global_.offheight = 960
+
+    for name, tau_max in zip(model.joint_names, model.tau_max, strict=True):
+        act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        if np.isfinite(tau_max):
+            act.ctrllimited = True
+            act.ctrlrange = (-tau_max, tau_max)
+    try:
+        return spec.compile()
+    except ValueError as exc:
+        raise ModelError(f"MuJoCo could not compile the scene of {model.name!r}: {exc}") from exc

@@ -1,0 +1,390 @@
+"""iCub simulated in MuJoCo, as a :class:`~ocra_control.RobotInterface`.
+
+::
+
+    from ocra_icub import ICubSim
+
+    with ICubSim() as sim:                # floating base, standing on the floor, 1 kHz
+        model = sim.model                 # the RobotModel the scene was built from
+        for _ in range(1000):
+            q, v = sim.state()            # Pinocchio conventions
+            model.update(q, v)
+            tau = controller.compute().tau
+            sim.step(tau)                 # tau acts on the state it was computed from
+        sim.contact_wrenches()            # {"l_sole": [f; m], "r_sole": [f; m]}
+
+The scene (:func:`~ocra_icub.scene.build_scene`) comes from the same URDF as ``sim.model``,
+with the corrected sole frames (:data:`~ocra_icub.model.SOLE_OFFSET`), box soles, torque
+motors limited to the model's ``tau_max``, no joint damping or armature unless asked for.
+State and torque conversions are in :mod:`ocra_icub.mjstate`.
+
+**Step order.** :meth:`ICubSim.step` runs ``mj_step1`` (kinematics, contacts, forces that
+depend on the state), writes the torques and the active pushes, then ``mj_step2``
+(accelerations, integration). The torque computed from the state returned by
+:meth:`ICubSim.state` therefore acts on exactly that state.
+
+**Start state.** :meth:`ICubSim.reset` puts the robot at ``model.home`` (both soles flat on
+the floor, zero velocity) and then lowers the base into the floor by the depth at which
+MuJoCo's soft contacts carry the robot's weight at rest (found with ``mj_inverse``: the
+vertical force the base would need is zero), so that nothing drops or jumps at ``t = 0``.
+That depth is a fraction of a millimetre (:attr:`ICubSim.settle_depth`).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import struct
+import sys
+import zlib
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from ocra_control import RobotModel
+from ocra_utils import InvalidValueError, ShapeError, UnknownNameError
+
+from .mjstate import StateMap
+from .model import DEFAULT_VARIANT, SOLE_FRAMES, load_model
+from .scene import ARMATURE, FLOOR_FRICTION, JOINT_DAMPING, SOLE_SOLREF, build_scene
+
+__all__ = ["ICubSim", "write_png"]
+
+
+class ICubSim:
+    """iCub in MuJoCo: reset, read the state, apply torques, step; contact wrenches, pushes.
+
+    Args:
+        model: the :class:`RobotModel` to simulate (a :func:`load_model` iCub). ``None``
+            loads ``variant`` with the base given by ``fixed_base``.
+        variant: the ``icub-models`` variant when ``model`` is ``None``.
+        fixed_base: when ``model`` is ``None``: weld the root to the world (arm work, no
+            floor contact) instead of a free-floating robot standing on the floor.
+        dt: the timestep [s] (one :meth:`step`).
+        visual: load the visual meshes (needed by :meth:`render` and the viewer).
+        joint_damping, armature, friction, solref: see :func:`~ocra_icub.scene.build_scene`.
+        q0: the start configuration (Pinocchio's ``q``); default ``model.home``. A floating
+            base is then lowered to the settled depth (see the module docstring).
+
+    Attributes:
+        model: the robot model (same URDF, same corrected soles).
+        mjmodel, data: MuJoCo's model and data (read them; writing breaks the conventions).
+        state_map: the :class:`~ocra_icub.mjstate.StateMap` between both.
+        dt: the timestep [s].
+        settle_depth: how far [m] the soles start inside the floor (0 for a fixed base).
+    """
+
+    def __init__(
+        self,
+        model: RobotModel | None = None,
+        *,
+        variant: str = DEFAULT_VARIANT,
+        fixed_base: bool = False,
+        dt: float = 1e-3,
+        visual: bool = True,
+        joint_damping: float = JOINT_DAMPING,
+        armature: float = ARMATURE,
+        friction: float = FLOOR_FRICTION,
+        solref: tuple[float, float] = SOLE_SOLREF,
+        q0: npt.ArrayLike | None = None,
+    ) -> None:
+        self.model = load_model(variant, floating_base=not fixed_base) if model is None else model
+        self.dt = float(dt)
+        self.mjmodel = build_scene(self.model, dt=self.dt, visual=visual,
+                                   joint_damping=joint_damping, armature=armature,
+                                   friction=friction, solref=solref)
+        self.data = mujoco.MjData(self.mjmodel)
+        self.state_map = StateMap(self.model, self.mjmodel)
+        m = self.mjmodel
+        self._root_body = 1
+        self._body_ids = {m.body(i).name: i for i in range(m.nbody)}
+        self._sole_geoms = {
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{s}_box"): s for s in SOLE_FRAMES
+        }
+        self._sole_bodies = {s: self._body_ids[s] for s in SOLE_FRAMES}
+        self._q0 = (self.model.home if q0 is None else np.asarray(q0, dtype=float)).copy()
+        if self._q0.shape != (self.model.nq,):
+            raise ShapeError(f"q0: expected shape ({self.model.nq},), got {self._q0.shape}")
+        self._pushes: list[tuple[int, np.ndarray, float, float]] = []
+        self._force6 = np.zeros(6)
+        self._renderer: mujoco.Renderer | None = None
+        self._viewer = None
+        self.settle_depth = 0.0
+        self.reset()
+
+    # ------------------------------------------------------------------ RobotInterface
+
+    @property
+    def time(self) -> float:
+        """The simulation clock [s] (0 after :meth:`reset`)."""
+        return float(self.data.time)
+
+    def reset(self) -> None:
+        """Back to the start state (settled on the floor, at rest), clock at 0, no pushes."""
+        mujoco.mj_resetData(self.mjmodel, self.data)
+        self.state_map.to_mujoco(self._q0, np.zeros(self.model.nv),
+                                 self.data.qpos, self.data.qvel)
+        self._pushes.clear()
+        self.data.xfrc_applied[:] = 0.0
+        d = self.data
+        if self.model.floating_base:
+            self.settle_depth = self._settle()
+        d.qacc[:] = 0.0
+        mujoco.mj_inverse(self.mjmodel, d)  # the torques that hold the start state at rest
+        lo, hi = self.mjmodel.actuator_ctrlrange.T
+        limited = self.mjmodel.actuator_ctrllimited.astype(bool)
+        hold = d.qfrc_inverse[self.state_map.joint_dofs].copy()
+        self.state_map.torques_to_ctrl(hold, d.ctrl)
+        d.ctrl[limited] = np.clip(d.ctrl[limited], lo[limited], hi[limited])
+        mujoco.mj_forward(self.mjmodel, d)
+        d.time = 0.0
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The state ``(q, v)`` in Pinocchio's conventions (new arrays)."""
+        return self.state_map.to_pinocchio(self.data.qpos, self.data.qvel)
+
+    def step(self, tau: npt.ArrayLike) -> None:
+        """Apply the joint torques ``tau`` [Nm] (model order) for one period ``dt``.
+
+        Torques beyond ``tau_max`` are clipped by MuJoCo's control range; a non-finite
+        torque raises :class:`~ocra_utils.InvalidValueError` before anything moves.
+        """
+        tau = np.asarray(tau, dtype=float)
+        if tau.shape != (self.model.na,):
+            raise ShapeError(f"tau: expected shape ({self.model.na},), got {tau.shape}")
+        if not np.all(np.isfinite(tau)):
+            raise InvalidValueError(f"tau: expected finite torques [Nm], got {tau}")
+        m, d = self.mjmodel, self.data
+        mujoco.mj_step1(m, d)
+        self.state_map.torques_to_ctrl(tau, d.ctrl)
+        self._apply_pushes()
+        mujoco.mj_step2(m, d)
+
+    # ------------------------------------------------------------------ measurements
+
+    def contact_wrenches(self) -> dict[str, np.ndarray]:
+        """The wrench the floor applied on each sole during the last :meth:`step`.
+
+        Returns ``{sole frame: (6,) [force [N]; moment [Nm]]}``, world-aligned axes, the
+        moment about the sole frame's origin (the corrected frame, on the sole's bottom
+        face), both at the state the last step started from: the same convention as the
+        controller's contact forces (the force the environment applies on the robot). A
+        sole off the floor gets zeros. Before the first step: the forces that hold the start
+        state at rest (with the torques ``mj_inverse`` gives for it).
+        """
+        m, d = self.mjmodel, self.data
+        out = {s: np.zeros(6) for s in SOLE_FRAMES}
+        f6 = self._force6
+        for i in range(d.ncon):
+            con = d.contact[i]
+            g1, g2 = int(con.geom1), int(con.geom2)
+            if g1 in self._sole_geoms:
+                sole, sign = self._sole_geoms[g1], -1.0  # the force on geom2 is MuJoCo's
+            elif g2 in self._sole_geoms:
+                sole, sign = self._sole_geoms[g2], 1.0
+            else:
+                continue
+            mujoco.mj_contactForce(m, d, i, f6)
+            frame = con.frame.reshape(3, 3)  # rows: normal (geom1 -> geom2), tangents
+            force = sign * (frame.T @ f6[:3])
+            torque = sign * (frame.T @ f6[3:])
+            arm = con.pos - d.xpos[self._sole_bodies[sole]]
+            w = out[sole]
+            w[:3] += force
+            w[3:] += torque + np.cross(arm, force)
+        return out
+
+    def com(self) -> np.ndarray:
+        """The centre of mass [m] in the world frame, computed by MuJoCo (a new array)."""
+        return self.data.subtree_com[self._root_body].copy()
+
+    def body_position(self, body: str) -> np.ndarray:
+        """The origin of a body (a URDF link) in the world frame [m] (a new array)."""
+        return self.data.xpos[self._body(body)].copy()
+
+    # ------------------------------------------------------------------ disturbances
+
+    def push(self, body: str, force: npt.ArrayLike, duration: float) -> None:
+        """Push ``body`` (a URDF link, e.g. ``"chest"``) with a world-frame ``force`` [N].
+
+        The force acts at the body's centre of mass, from the next :meth:`step` on, for
+        ``duration`` seconds of simulated time (``round(duration / dt)`` steps). Pushes
+        add up. Unknown bodies raise :class:`~ocra_utils.UnknownNameError`.
+        """
+        bid = self._body(body)
+        f = np.asarray(force, dtype=float)
+        if f.shape != (3,) or not np.all(np.isfinite(f)):
+            raise ShapeError(f"force: expected 3 finite components [N], got {force!r}")
+        if not (math.isfinite(duration) and duration > 0.0):
+            raise InvalidValueError(f"duration: expected a finite time > 0 [s], got {duration}")
+        start = self.time
+        self._pushes.append((bid, f.copy(), start, start + round(duration / self.dt) * self.dt))
+
+    def _apply_pushes(self) -> None:
+        xfrc = self.data.xfrc_applied
+        if not self._pushes:
+            return
+        xfrc[:] = 0.0
+        now = self.time + 0.5 * self.dt  # the step [now, now + dt) is inside the push
+        self._pushes = [p for p in self._pushes if now < p[3]]
+        for bid, f, start, _end in self._pushes:
+            if now >= start:
+                xfrc[bid, :3] += f
+
+    def _body(self, body: str) -> int:
+        try:
+            return self._body_ids[body]
+        except KeyError:
+            raise UnknownNameError(body, self._body_ids, "among the MuJoCo bodies") from None
+
+    # ------------------------------------------------------------------ start state
+
+    def _settle(self) -> float:
+        """Sink and tilt the base until the soft contacts hold the robot at rest.
+
+        Solves, by Newton's method on ``mj_inverse``, for the base height, roll and pitch
+        at which the base needs no vertical force and no roll/pitch moment at ``v = 0``,
+        ``dv = 0`` (the joints then need the torques ``mj_inverse`` gives). Returns how far
+        [m] the sole frames' mean height ends below the floor.
+        """
+        m, d = self.mjmodel, self.data
+        b = self.state_map.base_dof
+        dofs = np.array((b + 2, b + 3, b + 4))  # world z; roll, pitch (base axes)
+        scale = np.array((1.0, 0.1, 0.1))  # residual [N, Nm] weights for the stop test
+        start = d.qpos.copy()
+        d.qvel[:] = 0.0
+        dq = np.zeros(m.nv)
+
+        def residual(x: np.ndarray) -> np.ndarray:
+            d.qpos[:] = start
+            dq[dofs] = x
+            mujoco.mj_integratePos(m, d.qpos, dq, 1.0)
+            d.qacc[:] = 0.0
+            mujoco.mj_inverse(m, d)
+            return d.qfrc_inverse[dofs].copy()
+
+        x = np.zeros(3)
+        depth = 0.0  # first the height alone (robust), by bisection on the vertical force
+        lo, hi = 0.0, 1e-3
+        while residual(np.array((-hi, 0.0, 0.0)))[0] > 0.0 and hi < 0.05:
+            lo, hi = hi, 2.0 * hi
+        for _ in range(30):
+            depth = 0.5 * (lo + hi)
+            lo, hi = (depth, hi) if residual(np.array((-depth, 0, 0)))[0] > 0.0 else (lo, depth)
+        x[0] = -depth
+        h = np.array((1e-6, 1e-5, 1e-5))
+        for _ in range(20):  # then height, roll and pitch together
+            r = residual(x)
+            if np.all(np.abs(r) * scale < 1e-9 * self.model.mass * 9.81):
+                break
+            J = np.column_stack([(residual(x + h[k] * np.eye(3)[k]) - r) / h[k]
+                                 for k in range(3)])
+            x = x - np.linalg.solve(J, r)
+        residual(x)
+        return float(-x[0])
+
+    # ------------------------------------------------------------------ pictures, viewer
+
+    def render(
+        self,
+        path: str | os.PathLike | None = None,
+        *,
+        width: int = 640,
+        height: int = 480,
+        distance: float = 2.0,
+        azimuth: float = 150.0,
+        elevation: float = -12.0,
+        lookat: npt.ArrayLike | None = None,
+    ) -> np.ndarray:
+        """Render the current state offscreen; returns ``(height, width, 3)`` ``uint8`` RGB.
+
+        With ``path``, the image is also written as PNG. The camera looks at ``lookat``
+        (default: 0.15 m below the base) from ``distance`` [m], ``azimuth`` and
+        ``elevation`` [deg]. Headless machines need an offscreen OpenGL: set
+        ``MUJOCO_GL=osmesa`` (Debian/Ubuntu package ``libosmesa6``) or ``MUJOCO_GL=egl``.
+        """
+        if self._renderer is None or (self._renderer.width, self._renderer.height) != (
+            width, height):
+            self._close_renderer()
+            self._renderer = mujoco.Renderer(self.mjmodel, height=height, width=width)
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        cam.lookat[:] = (self.data.xpos[self._root_body] - (0.0, 0.0, 0.15)
+                         if lookat is None else np.asarray(lookat, dtype=float))
+        cam.distance, cam.azimuth, cam.elevation = distance, azimuth, elevation
+        self._renderer.update_scene(self.data, camera=cam)
+        image = self._renderer.render().copy()
+        if path is not None:
+            write_png(path, image)
+        return image
+
+    def open_viewer(self) -> bool:
+        """Open MuJoCo's passive viewer where a display exists; call :meth:`sync` each step.
+
+        Returns ``False`` and prints one line when there is no display (headless machine).
+        """
+        if sys.platform.startswith("linux") and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+        ):
+            print("ocra: no display (DISPLAY/WAYLAND_DISPLAY unset): running headless, "
+                  "without the viewer", file=sys.stderr)
+            return False
+        try:
+            import mujoco.viewer
+
+            self._viewer = mujoco.viewer.launch_passive(self.mjmodel, self.data)
+        except Exception as exc:  # no OpenGL, macOS without mjpython...
+            print(f"ocra: the MuJoCo viewer could not open ({exc}): running headless",
+                  file=sys.stderr)
+            return False
+        return True
+
+    def sync(self) -> bool:
+        """Refresh the viewer, if open; ``False`` once the user has closed it."""
+        if self._viewer is None:
+            return False
+        if not self._viewer.is_running():
+            return False
+        self._viewer.sync()
+        return True
+
+    def _close_renderer(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def close(self) -> None:
+        """Release the renderer and the viewer (the simulation itself needs no closing)."""
+        self._close_renderer()
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+    def __enter__(self) -> ICubSim:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        base = "floating" if self.model.floating_base else "fixed"
+        return f"ICubSim({self.model.name!r}, {base} base, dt={self.dt}, t={self.time:.3f})"
+
+
+def write_png(path: str | os.PathLike, image: np.ndarray) -> None:
+    """Write an ``(h, w, 3)`` ``uint8`` RGB image as a PNG file (no extra dependency)."""
+    image = np.ascontiguousarray(image, dtype=np.uint8)
+    if image.ndim != 3 or image.shape[2] != 3:
+        raise ShapeError(f"image: expected shape (h, w, 3), got {image.shape}")
+    h, w, _ = image.shape
+    raw = b"".join(b"\x00" + image[r].tobytes() for r in range(h))
+
+    def chunk(kind: bytes, payload: bytes) -> bytes:
+        body = kind + payload
+        return struct.pack(">I", len(payload)) + body + struct.pack(">I", zlib.crc32(body))
+
+    png = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+           + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b""))
+    Path(path).write_bytes(png)
