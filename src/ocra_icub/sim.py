@@ -100,15 +100,12 @@ class ICubSim:
         m = self.mjmodel
         self._root_body = 1
         self._body_ids = {m.body(i).name: i for i in range(m.nbody)}
-        self._sole_geoms = {
-            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{s}_box"): s for s in SOLE_FRAMES
-        }
-        self._sole_bodies = {s: self._body_ids[s] for s in SOLE_FRAMES}
+        self._sole_ids = np.array([self._body_ids[s] for s in SOLE_FRAMES])
+        self._sole_roots = m.body_rootid[self._sole_ids]
         self._q0 = (self.model.home if q0 is None else np.asarray(q0, dtype=float)).copy()
         if self._q0.shape != (self.model.nq,):
             raise ShapeError(f"q0: expected shape ({self.model.nq},), got {self._q0.shape}")
         self._pushes: list[tuple[int, np.ndarray, float, float]] = []
-        self._force6 = np.zeros(6)
         self._renderer: mujoco.Renderer | None = None
         self._viewer = None
         self.settle_depth = 0.0
@@ -173,28 +170,21 @@ class ICubSim:
         controller's contact forces (the force the environment applies on the robot). A
         sole off the floor gets zeros. Before the first step: the forces that hold the start
         state at rest (with the torques ``mj_inverse`` gives for it).
+
+        From MuJoCo's ``cfrc_ext`` of the (massless) sole bodies, which carry only the sole
+        boxes' contacts (and a :meth:`push` on a sole body, if one is given).
         """
         m, d = self.mjmodel, self.data
-        out = {s: np.zeros(6) for s in SOLE_FRAMES}
-        f6 = self._force6
-        for i in range(d.ncon):
-            con = d.contact[i]
-            g1, g2 = int(con.geom1), int(con.geom2)
-            if g1 in self._sole_geoms:
-                sole, sign = self._sole_geoms[g1], -1.0  # the force on geom2 is MuJoCo's
-            elif g2 in self._sole_geoms:
-                sole, sign = self._sole_geoms[g2], 1.0
-            else:
-                continue
-            mujoco.mj_contactForce(m, d, i, f6)
-            frame = con.frame.reshape(3, 3)  # rows: normal (geom1 -> geom2), tangents
-            force = sign * (frame.T @ f6[:3])
-            torque = sign * (frame.T @ f6[3:])
-            arm = con.pos - d.xpos[self._sole_bodies[sole]]
-            w = out[sole]
-            w[:3] += force
-            w[3:] += torque + np.cross(arm, force)
-        return out
+        mujoco.mj_rnePostConstraint(m, d)
+        ids = self._sole_ids
+        ext = d.cfrc_ext[ids]  # [moment about subtree_com[root]; force], world axes
+        f, r = ext[:, 3:], d.subtree_com[self._sole_roots] - d.xpos[ids]
+        w = np.empty((len(ids), 6))
+        w[:, :3] = f
+        w[:, 3] = ext[:, 0] + r[:, 1] * f[:, 2] - r[:, 2] * f[:, 1]
+        w[:, 4] = ext[:, 1] + r[:, 2] * f[:, 0] - r[:, 0] * f[:, 2]
+        w[:, 5] = ext[:, 2] + r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]
+        return dict(zip(SOLE_FRAMES, w, strict=True))
 
     def com(self) -> np.ndarray:
         """The centre of mass [m] in the world frame, computed by MuJoCo (a new array)."""

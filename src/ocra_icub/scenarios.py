@@ -1,0 +1,373 @@
+"""Closed-loop iCub scenarios in MuJoCo: stand, sway, reach, push; and their figures.
+
+Every scenario runs the standing controller (:func:`standing_controller`) against an
+:class:`~ocra_icub.ICubSim`, torques every 1 ms, nothing else holding the robot, and measures
+what MuJoCo says happened (not what the controller believes):
+
+* base drift: how far the base moved from its start [m];
+* CoM error: MuJoCo's centre of mass against the CoM task's reference [m];
+* foot slip and roll: the largest displacement [m] and rotation [deg] of a sole frame from
+  its start;
+* the hand error: MuJoCo's ``r_hand`` frame against the hand target [m];
+* measured against planned sole forces: the RMS difference between each sole's force
+  measured by MuJoCo and the QP's (the sum of its corner forces), over the run [N];
+* a fall: MuJoCo's CoM more than :data:`FALL_HEIGHT` below its start height, or a sole
+  tipped over by more than :data:`FALL_ROLL`.
+
+:func:`bisect_push` finds the largest push a controller survives, and the largest it
+recovers from cleanly (:attr:`RunFigures.clean`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from ocra_control import (
+    CoMTask,
+    FullPostureTask,
+    HocraController,
+    HybridController,
+    OrientationTask,
+    PlanarContact,
+    PositionTask,
+    WholeBodyController,
+    WocraController,
+)
+from ocra_utils import InvalidValueError, Recorder, UnknownNameError
+
+from .sim import ICubSim
+
+__all__ = [
+    "CLEAN_ROLL",
+    "CLEAN_SLIP",
+    "CONTROLLERS",
+    "FALL_HEIGHT",
+    "FALL_ROLL",
+    "MIN_NORMAL_FORCE",
+    "STANDING_LEVELS",
+    "Push",
+    "RunFigures",
+    "bisect_push",
+    "run_scenario",
+    "standing_controller",
+]
+
+#: The controllers by their command-line names.
+CONTROLLERS: dict[str, type[WholeBodyController]] = {
+    "wocra": WocraController,
+    "hocra": HocraController,
+    "hybrid": HybridController,
+}
+
+#: Levels of the standing tasks for the hierarchical controllers (contacts are at 0).
+STANDING_LEVELS: dict[str, int] = {"com": 0, "torso": 1, "r_hand": 1, "l_hand": 1, "posture": 2}
+
+#: The standing set's minimum normal force per sole corner [N] (see docs/simulation.md: with
+#: 0 the QP unloads a sole edge, and the foot rolls under sway and pushes).
+MIN_NORMAL_FORCE = 5.0
+
+#: A fall: the CoM more than this below its start height [m] ...
+FALL_HEIGHT = 0.10
+#: ... or a sole rotated more than this from its start [deg].
+FALL_ROLL = 20.0
+#: A clean recovery: no sole slid more than this [m] ...
+CLEAN_SLIP = 2e-3
+#: ... nor rolled more than this [deg], and at the end the robot at rest (base slower than
+#: 2 cm/s) with its CoM within 1 cm of its start height.
+CLEAN_ROLL = 1.0
+
+
+def standing_controller(
+    model,
+    controller: str | type[WholeBodyController] = "wocra",
+    *,
+    levels: Mapping[str, int] | None = STANDING_LEVELS,
+    mu: float = 0.3,
+    min_normal_force: float = MIN_NORMAL_FORCE,
+    **kwargs: object,
+) -> WholeBodyController:
+    """The standing controller: both soles, CoM, posture, torso, both hands.
+
+    Both soles are planar contacts through their corners (``model.sole_corners``, friction
+    ``mu``, at least ``min_normal_force`` [N] per corner); CoM (kp 400, weight 100), hands
+    (kp 100, weight 100), chest orientation (kp 20, weight 1), posture (kp 10, weight 0.01).
+    ``controller`` is a class or one of :data:`CONTROLLERS`; ``levels`` (task name -> level)
+    are set after the tasks are added (``None`` leaves every task at level 0). Other keyword
+    arguments go to the controller (``solver``, ``formulation``, ``dt``...).
+    """
+    if isinstance(controller, str):
+        if controller not in CONTROLLERS:
+            raise UnknownNameError(controller, CONTROLLERS, "among the controllers")
+        controller = CONTROLLERS[controller]
+    ctrl = controller(model, **kwargs)  # type: ignore[arg-type]
+    for sole in model.sole_frames:
+        ctrl.add_task(PlanarContact(sole, sole, model.sole_corners[sole], mu=mu,
+                                    min_normal_force=min_normal_force))
+    ctrl.add_task(CoMTask("com", kp=400.0, weight=100.0))
+    ctrl.add_task(FullPostureTask("posture", kp=10.0, weight=0.01))
+    ctrl.add_task(OrientationTask("torso", "chest", kp=20.0, weight=1.0))
+    ctrl.add_task(PositionTask("r_hand", "r_hand", kp=100.0, weight=100.0))
+    ctrl.add_task(PositionTask("l_hand", "l_hand", kp=100.0, weight=100.0))
+    for name, level in (levels or {}).items():
+        ctrl.get_task(name).level = level
+    return ctrl
+
+
+@dataclass(frozen=True)
+class Push:
+    """A push on a body: ``force`` [N, world frame] from ``start`` for ``duration`` [s]."""
+
+    force: tuple[float, float, float]
+    start: float = 0.5
+    duration: float = 0.2
+    body: str = "chest"
+
+
+@dataclass
+class RunFigures:
+    """What MuJoCo measured during one run (SI units; roll in degrees)."""
+
+    duration: float
+    cycles: int
+    fell: bool
+    base_drift: float
+    com_rms_error: float
+    com_max_error: float
+    foot_slip: float
+    foot_roll: float
+    hand_error_at_2s: float
+    hand_final_error: float
+    min_sole_force: float  # the smallest measured normal force of a sole [N]
+    force_rms_difference: float  # measured vs QP sole forces [N]
+    peak_sole_force: float  # [N]
+    max_torque_ratio: float
+    max_eom_residual: float
+    fallbacks: int
+    final_sag: float  # how far the CoM ends below its start height [m]
+    final_speed: float  # the base's speed at the end [m/s]
+    timings: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+
+    @property
+    def clean(self) -> bool:
+        """Survived with both soles still and the robot upright and at rest at the end."""
+        return (not self.fell and self.foot_slip < CLEAN_SLIP and self.foot_roll < CLEAN_ROLL
+                and abs(self.final_sag) < 0.01 and self.final_speed < 0.02)
+
+    @property
+    def force_error_share(self) -> float:
+        """:attr:`force_rms_difference` over :attr:`peak_sole_force`."""
+        return self.force_rms_difference / self.peak_sole_force
+
+    def timing(self, part: str) -> tuple[float, float]:
+        """(median, p95) of one part's time per cycle [s] (``model``, ``controller``, ``sim``)."""
+        t = self.timings[part]
+        return float(np.median(t)), float(np.percentile(t, 95))
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated time over the wall time of model, controller and simulation together."""
+        total = sum(float(np.sum(t)) for t in self.timings.values())
+        return self.duration / total if total > 0 else float("nan")
+
+
+def run_scenario(
+    sim: ICubSim,
+    ctrl: WholeBodyController,
+    duration: float,
+    *,
+    sway: float = 0.0,
+    sway_frequency: float = 0.5,
+    sway_ramp: float = 1.0,
+    reach: Sequence[float] | None = None,
+    push: Push | None = None,
+    recorder: Recorder | None = None,
+    stop_on_fall: bool = True,
+    check_eom_every: int = 50,
+    on_step: Callable[[ICubSim], object] | None = None,
+) -> RunFigures:
+    """Run ``ctrl`` against ``sim`` (from its current state) for ``duration`` s; measure.
+
+    Args:
+        sway: amplitude [m] of a sideways (world y) CoM sinusoid at ``sway_frequency`` [Hz]
+            around the start CoM (0: the CoM holds still). The amplitude grows from 0 over
+            the first ``sway_ramp`` seconds (a smoothstep), so that the reference starts at
+            rest like the robot.
+        reach: an offset [m] (world frame) from the right hand's start to its target.
+        push: a :class:`Push` to apply during the run.
+        recorder: telemetry, one row per cycle (channels: see :mod:`ocra_icub.plot_cli`).
+        stop_on_fall: end the run when the robot falls (the figures say ``fell``).
+        check_eom_every: compute the EoM residual of one cycle in this many.
+        on_step: called after every step (e.g. to refresh a viewer).
+    """
+    if not (math.isfinite(duration) and duration > 0):
+        raise InvalidValueError(f"duration: expected a finite time > 0 [s], got {duration}")
+    model, d, dt = sim.model, sim.data, sim.dt
+    q, v = sim.state()
+    model.update(q, v)
+    com_task = ctrl.get_task("com")
+    com0 = model.com.copy()
+    com_task.set_desired(com0)
+    hand = ctrl.get_task("r_hand")
+    target = model.position("r_hand") + (np.zeros(3) if reach is None else np.asarray(reach))
+    hand.set_desired(target)
+    soles = model.sole_frames
+    sole_ids = [sim.mjmodel.body(s).id for s in soles]
+    hand_id = sim.mjmodel.body("r_hand").id
+    p_soles0 = d.xpos[sole_ids].copy()
+    R_soles0 = d.xmat[sole_ids].reshape(-1, 3, 3).copy()
+    base0 = d.xpos[1].copy()
+    com_z0 = float(d.subtree_com[1, 2])
+    cycles = round(duration / dt)
+    omega = 2 * math.pi * sway_frequency
+    t_model, t_ctrl, t_sim = np.zeros(cycles), np.zeros(cycles), np.zeros(cycles)
+    com_err = np.zeros(cycles)
+    force_sq, peak, min_force = 0.0, 0.0, math.inf
+    slip = roll = drift = ratio = eom = 0.0
+    fallbacks, fell, n = 0, False, 0
+    hand_at_2s = math.nan
+    for k in range(cycles):
+        t = k * dt
+        if sway:
+            com_task.set_desired(*_sway(com0, sway, omega, sway_ramp, t))
+        if push is not None and abs(t - push.start) < 0.5 * dt:
+            sim.push(push.body, push.force, push.duration)
+        t0 = time.perf_counter()
+        q, v = sim.state()
+        model.update(q, v)
+        t1 = time.perf_counter()
+        result = ctrl.compute()
+        t2 = time.perf_counter()
+        sim.step(result.tau)
+        t3 = time.perf_counter()
+        t_model[k], t_ctrl[k], t_sim[k] = t1 - t0, t2 - t1, t3 - t2
+        n = k + 1
+        if on_step is not None:
+            on_step(sim)
+        # measured at the state the torques were computed from (MuJoCo's data after step1)
+        com_ref = com_task.desired_position
+        com_err[k] = float(np.linalg.norm(d.subtree_com[1] - com_ref))
+        wrenches = sim.contact_wrenches()
+        for sole in soles:
+            measured = wrenches[sole][:3]
+            planned = np.sum(result.contact_forces[sole], axis=0) if sole in \
+                result.contact_forces else np.zeros(3)
+            force_sq += float(np.sum((measured - planned) ** 2))
+            peak = max(peak, float(np.linalg.norm(measured)))
+            min_force = min(min_force, float(measured[2]))
+        fallbacks += not result.ok
+        if result.ok and k % check_eom_every == 0:
+            eom = max(eom, result.eom_residual)
+        ratio = max(ratio, float(np.max(np.abs(result.tau) / model.tau_max)))
+        if recorder is not None:
+            _record(recorder, sim, ctrl, result, t, com_ref, target, wrenches,
+                    (t_model[k], t_ctrl[k], t_sim[k]))
+        # after the step: where the robot went
+        slip = max(slip, float(np.max(np.linalg.norm(d.xpos[sole_ids] - p_soles0, axis=1))))
+        for i, sid in enumerate(sole_ids):
+            dR = R_soles0[i].T @ d.xmat[sid].reshape(3, 3)
+            roll = max(roll, math.degrees(float(np.linalg.norm(pin.log3(dR)))))
+        drift = max(drift, float(np.linalg.norm(d.xpos[1] - base0)))
+        if abs(t + dt - 2.0) < 0.5 * dt:
+            hand_at_2s = float(np.linalg.norm(d.xpos[hand_id] - target))
+        if d.subtree_com[1, 2] < com_z0 - FALL_HEIGHT or roll > FALL_ROLL:
+            fell = True
+            if stop_on_fall:
+                break
+    return RunFigures(
+        duration=n * dt, cycles=n, fell=fell, base_drift=drift,
+        com_rms_error=float(np.sqrt(np.mean(com_err[:n] ** 2))),
+        com_max_error=float(com_err[:n].max()), foot_slip=slip, foot_roll=roll,
+        hand_error_at_2s=hand_at_2s,
+        hand_final_error=float(np.linalg.norm(d.xpos[hand_id] - target)),
+        min_sole_force=min_force,
+        force_rms_difference=math.sqrt(force_sq / (n * len(soles))),
+        peak_sole_force=peak, max_torque_ratio=ratio, max_eom_residual=eom,
+        fallbacks=fallbacks,
+        final_sag=com_z0 - float(d.subtree_com[1, 2]),
+        final_speed=float(np.linalg.norm(d.qvel[:3])) if model.floating_base else 0.0,
+        timings={"model": t_model[:n], "controller": t_ctrl[:n], "sim": t_sim[:n]},
+    )
+
+
+def _sway(com0: np.ndarray, amplitude: float, omega: float, ramp: float, t: float
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Position, velocity, acceleration of ``y = A s(t) sin(omega t)``, s a smoothstep ramp."""
+    if ramp > 0 and t < ramp:
+        u = t / ramp
+        s, ds, dds = 3 * u**2 - 2 * u**3, 6 * u * (1 - u) / ramp, (6 - 12 * u) / ramp**2
+    else:
+        s, ds, dds = 1.0, 0.0, 0.0
+    sn, cs = math.sin(omega * t), math.cos(omega * t)
+    y = amplitude * s * sn
+    dy = amplitude * (ds * sn + s * omega * cs)
+    ddy = amplitude * (dds * sn + 2 * ds * omega * cs - s * omega**2 * sn)
+    return com0 + (0.0, y, 0.0), np.array((0.0, dy, 0.0)), np.array((0.0, ddy, 0.0))
+
+
+def _record(recorder: Recorder, sim: ICubSim, ctrl: WholeBodyController, result, t: float,
+            com_ref: np.ndarray, target: np.ndarray, wrenches: dict[str, np.ndarray],
+            times: tuple[float, float, float]) -> None:
+    model, d = sim.model, sim.data
+    hand_id = sim.mjmodel.body("r_hand").id
+    channels: dict[str, object] = {
+        "tau": result.tau, "tau_ratio": np.abs(result.tau) / model.tau_max,
+        "com": d.subtree_com[1].copy(), "com_ref": com_ref.copy(),
+        "error/com": d.subtree_com[1] - com_ref,
+        "error/r_hand": d.xpos[hand_id] - target,
+        "status": float(not result.ok),
+        "cycle_time": times[0] + times[1],
+        "time/model": times[0], "time/controller": times[1], "time/sim": times[2],
+    }
+    for sole, w in wrenches.items():
+        channels[f"force/{sole}"] = w
+        if sole in result.contact_forces:
+            channels[f"qp_force/{sole}"] = np.sum(result.contact_forces[sole], axis=0)
+    recorder.record(t=t, **channels)
+
+
+def bisect_push(
+    make: Callable[[], tuple[ICubSim, WholeBodyController]],
+    direction: Sequence[float],
+    *,
+    low: float = 0.0,
+    high: float = 300.0,
+    tolerance: float = 2.0,
+    settle: float = 0.5,
+    recover: float = 2.0,
+    push_duration: float = 0.2,
+    criterion: str = "survived",
+) -> tuple[float, float]:
+    """The largest push magnitude [N] along ``direction`` that passes ``criterion``.
+
+    ``make()`` returns a fresh ``(sim, controller)`` pair at the start state. Each trial
+    stands ``settle`` s, pushes the chest for ``push_duration`` s, and watches ``recover``
+    s more. ``criterion``: ``"survived"`` (no fall) or ``"clean"`` (:attr:`RunFigures.clean`).
+    Returns ``(largest passing, smallest failing)``, ``tolerance`` [N] apart at most; the
+    search assumes a larger push never passes where a smaller one failed.
+    """
+    if criterion not in ("survived", "clean"):
+        raise UnknownNameError(criterion, ("survived", "clean"), "among the push criteria")
+    u = np.asarray(direction, dtype=float)
+    u = u / np.linalg.norm(u)
+
+    def passes(magnitude: float) -> bool:
+        sim, ctrl = make()
+        try:
+            fig = run_scenario(sim, ctrl, settle + push_duration + recover,
+                               push=Push(tuple(magnitude * u), settle, push_duration),
+                               check_eom_every=10**9)
+        finally:
+            sim.close()
+        return fig.clean if criterion == "clean" else not fig.fell
+
+    lo, hi = low, high
+    while hi - lo > tolerance:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if passes(mid) else (lo, mid)
+    return lo, hi
