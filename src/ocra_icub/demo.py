@@ -1,12 +1,16 @@
 """``ocra-demo``: iCub standing on two feet, closed loop, headless, with a summary.
 
-The controller (WOCRA, or HOCRA with ``--controller hocra`` once available) holds both feet
-flat (planar contacts, 4 corners, mu 0.3), moves the CoM +-3 cm sideways at 0.5 Hz, keeps the
-torso upright and the posture, and sends the right hand to a point 10 cm away. The loop
-integrates the QP's own accelerations (semi-implicit Euler on the configuration manifold,
-dt = 1 ms): the dynamics are exactly the model's, so this checks the controller, not a
-simulator. With ``--log run.npz`` the run's telemetry is saved, and with ``--plot run.png``
-plotted (task errors, torques, timings).
+The standing controller (:func:`build_standing_controller`: both soles flat, 4 corners each,
+friction 0.3; CoM, chest orientation, posture, both hands) moves the CoM +-3 cm sideways at
+0.5 Hz and sends the right hand to a point 10 cm away, torques every 1 ms, for
+``--duration`` seconds. ``--sim mujoco`` (the default) runs it against iCub simulated in
+MuJoCo (:class:`~ocra_icub.ICubSim`) and measures in MuJoCo; ``--sim integrated``
+integrates the QP's own accelerations instead, which checks the controller against itself.
+
+Options: ``--controller wocra|hocra|hybrid``, ``--solver`` (the installed QP solvers),
+``--formulation``, ``--log run.npz`` (the telemetry), ``--plot run.png`` (its figure; see
+``ocra-plot``), ``--render pose.png`` (a picture of the final state, MuJoCo only),
+``--viewer`` (MuJoCo's viewer where a display exists).
 """
 
 from __future__ import annotations
@@ -21,64 +25,48 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from ocra_control import (
-    CoMTask,
-    FullPostureTask,
-    OrientationTask,
-    PlanarContact,
-    PositionTask,
-    WholeBodyController,
-    WocraController,
-)
-from ocra_utils import Recorder
+from ocra_control import WholeBodyController, WocraController
+from ocra_optim import available_solvers
+from ocra_utils import OcraError, Recorder
 
 from .model import load_model
+from .scenarios import CONTROLLERS, MIN_NORMAL_FORCE, STANDING_LEVELS, standing_controller
 
 __all__ = [
+    "HAND_OFFSET",
     "STANDING_LEVELS",
     "DemoSummary",
     "build_standing_controller",
     "main",
+    "run_mujoco_demo",
     "run_standing_demo",
 ]
 
-HAND_OFFSET = np.array([1.0, -1.0, 1.0]) / math.sqrt(3.0) * 0.10  # 10 cm forward-in-up
-
-
-#: Levels of the standing tasks for the hierarchical controllers (contacts are at 0).
-STANDING_LEVELS: dict[str, int] = {"com": 0, "torso": 1, "r_hand": 1, "l_hand": 1, "posture": 2}
+#: Where the right hand goes, from its start [m, world frame]: 10 cm forward-in-up.
+HAND_OFFSET = np.array([1.0, -1.0, 1.0]) / math.sqrt(3.0) * 0.10
 
 
 def build_standing_controller(
     model,
-    controller: type[WholeBodyController] = WocraController,
+    controller: type[WholeBodyController] | str = WocraController,
     *,
     levels: Mapping[str, int] | None = STANDING_LEVELS,
     mu: float = 0.3,
+    min_normal_force: float = MIN_NORMAL_FORCE,
     **kwargs: object,
 ) -> WholeBodyController:
-    """The standing controller: both feet, CoM, posture, torso, both hands.
-
-    ``levels`` (task name -> level) are set after the tasks are added; ``None`` leaves every
-    task at level 0. ``mu``: the soles' friction coefficient. Other keyword arguments go to
-    the controller.
-    """
-    ctrl = controller(model, **kwargs)  # type: ignore[arg-type]
-    for sole in model.sole_frames:
-        ctrl.add_task(PlanarContact(sole, sole, model.sole_corners[sole], mu=mu))
-    ctrl.add_task(CoMTask("com", kp=400.0, weight=100.0))
-    ctrl.add_task(FullPostureTask("posture", kp=10.0, weight=0.01))
-    ctrl.add_task(OrientationTask("torso", "chest", kp=20.0, weight=1.0))
-    ctrl.add_task(PositionTask("r_hand", "r_hand", kp=100.0, weight=100.0))
-    ctrl.add_task(PositionTask("l_hand", "l_hand", kp=100.0, weight=100.0))
-    for name, level in (levels or {}).items():
-        ctrl.get_task(name).level = level
-    return ctrl
+    """The standing controller (see :func:`ocra_icub.scenarios.standing_controller`)."""
+    return standing_controller(model, controller, levels=levels, mu=mu,
+                               min_normal_force=min_normal_force, **kwargs)
 
 
 @dataclass
 class DemoSummary:
-    """Figures of one demo run (SI units unless the name says otherwise)."""
+    """Figures of one demo run (SI units unless the name says otherwise).
+
+    ``extra`` holds the rows only one kind of run has (MuJoCo's measurements), already
+    formatted, in display order.
+    """
 
     duration: float
     cycles: int
@@ -93,7 +81,7 @@ class DemoSummary:
     cycle_median_us: float
     cycle_p95_us: float
     predicted_share: float = float("nan")  # cycles answered by the predicted active set
-    extra: dict[str, float] = field(default_factory=dict)
+    extra: dict[str, str] = field(default_factory=dict)
 
     def table(self) -> str:
         """The summary as aligned text."""
@@ -110,9 +98,16 @@ class DemoSummary:
             ("predicted active set", f"{100 * self.predicted_share:.1f} % of the cycles"),
             ("cycle time (model + control)", f"median {self.cycle_median_us:.0f} us, "
                                              f"p95 {self.cycle_p95_us:.0f} us"),
+            *self.extra.items(),
         ]
         width = max(len(k) for k, _ in rows)
         return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)
+
+
+def _predicted_share(ctrl: WholeBodyController) -> float:
+    counts = ctrl.prediction_counts
+    answered = sum(counts.values())
+    return counts["predicted"] / answered if answered else float("nan")
 
 
 def run_standing_demo(
@@ -120,12 +115,12 @@ def run_standing_demo(
     *,
     solver: str = "daqp",
     formulation: str = "reduced",
-    controller: type[WholeBodyController] = WocraController,
+    controller: type[WholeBodyController] | str = WocraController,
     dt: float = 1e-3,
     recorder: Recorder | None = None,
     check_eom_every: int = 50,
 ) -> DemoSummary:
-    """Run the standing demo for ``duration`` seconds and return its figures."""
+    """The demo with the integrated loop (the QP's own accelerations); returns its figures."""
     model = load_model()
     q, v = model.home.copy(), np.zeros(model.nv)
     model.update(q, v)
@@ -155,26 +150,33 @@ def run_standing_demo(
         model.update(q, v)
         result = ctrl.compute()
         times[k] = time.perf_counter() - t0
-        com_err[k] = float(np.linalg.norm(model.com - com_task.desired_position))
+        com_ref = com_task.desired_position
+        com_err[k] = float(np.linalg.norm(model.com - com_ref))
         hand_err[k] = float(np.linalg.norm(model.position("r_hand") - target))
         feet = max(feet, *(float(np.linalg.norm(model.position(f) - p))
                            for f, p in soles0.items()))
-        tau_ratio = max(tau_ratio, float(np.max(np.abs(result.tau) / model.tau_max)))
+        ratio = np.abs(result.tau) / model.tau_max
+        tau_ratio = max(tau_ratio, float(np.max(ratio)))
         fallbacks += not result.ok
-        if result.ok and k % check_eom_every == 0:
+        check = result.ok and k % check_eom_every == 0
+        if check:
             eom = max(eom, result.eom_residual)
         if recorder is not None:
-            recorder.record(
-                t=t, tau=result.tau, **{"error/com": model.com - com_task.desired_position,
-                                        "error/r_hand": model.position("r_hand") - target},
+            channels = {
+                "tau": result.tau, "tau_ratio": ratio, "com": model.com.copy(),
+                "com_ref": com_ref.copy(), "error/com": model.com - com_ref,
+                "error/r_hand": model.position("r_hand") - target,
+                "cycle_time": times[k],
                 **{f"time/{p}": result.timings[p] for p in ("model", "tasks", "assembly",
                                                              "solve")},
-            )
+                **{f"qp_force/{c}": np.sum(f, axis=0) for c, f in result.contact_forces.items()},
+            }
+            if check:
+                channels["eom_residual"] = result.eom_residual
+            recorder.record(t=t, **channels)
         v = v + result.dv * dt
         q = pin.integrate(model.model, q, v * dt)
     at2 = min(cycles - 1, round(2.0 / dt))
-    counts = ctrl.prediction_counts
-    answered = sum(counts.values())
     return DemoSummary(
         duration=cycles * dt, cycles=cycles,
         com_rms_error=float(np.sqrt(np.mean(com_err**2))), com_max_error=float(com_err.max()),
@@ -183,25 +185,139 @@ def run_standing_demo(
         fallbacks=fallbacks, max_eom_residual=eom,
         cycle_median_us=float(np.median(times) * 1e6),
         cycle_p95_us=float(np.percentile(times, 95) * 1e6),
-        predicted_share=counts["predicted"] / answered if answered else float("nan"),
+        predicted_share=_predicted_share(ctrl),
     )
+
+
+def run_mujoco_demo(
+    duration: float = 5.0,
+    *,
+    solver: str = "daqp",
+    formulation: str = "reduced",
+    controller: type[WholeBodyController] | str = WocraController,
+    recorder: Recorder | None = None,
+    viewer: bool = False,
+    render: str | None = None,
+    check_eom_every: int = 50,
+) -> DemoSummary:
+    """The demo against iCub in MuJoCo, measured in MuJoCo; returns its figures.
+
+    The CoM sway starts from rest (its amplitude ramps up over the first second).
+    """
+    from .scenarios import run_scenario
+    from .sim import ICubSim
+
+    with ICubSim(visual=viewer or render is not None) as sim:
+        ctrl = build_standing_controller(sim.model, controller, solver=solver,
+                                         formulation=formulation, dt=sim.dt)
+        on_step = None
+        if viewer and sim.open_viewer():
+            def on_step(s: ICubSim) -> None:  # about real time, for a person watching
+                s.sync()
+        if recorder is not None:
+            recorder.meta.setdefault("joints", list(sim.model.joint_names))
+        fig = run_scenario(sim, ctrl, duration, sway=0.03, reach=HAND_OFFSET,
+                           recorder=recorder, check_eom_every=check_eom_every,
+                           on_step=on_step)
+        if render is not None:
+            sim.render(render, width=800, height=600)
+    cycle = fig.timings["model"] + fig.timings["controller"]
+    sim_med, sim_p95 = fig.timing("sim")
+    return DemoSummary(
+        duration=fig.duration, cycles=fig.cycles, com_rms_error=fig.com_rms_error,
+        com_max_error=fig.com_max_error, feet_max_drift=fig.foot_slip,
+        hand_error_at_2s=fig.hand_error_at_2s, hand_final_error=fig.hand_final_error,
+        max_torque_ratio=fig.max_torque_ratio, fallbacks=fig.fallbacks,
+        max_eom_residual=fig.max_eom_residual,
+        cycle_median_us=float(np.median(cycle) * 1e6),
+        cycle_p95_us=float(np.percentile(cycle, 95) * 1e6),
+        predicted_share=_predicted_share(ctrl),
+        extra={
+            "fell": "yes" if fig.fell else "no",
+            "feet roll (max)": f"{fig.foot_roll:.3f} deg",
+            "smallest sole normal force": f"{fig.min_sole_force:.1f} N (measured)",
+            "sole forces, MuJoCo vs QP": f"RMS {fig.force_rms_difference:.2f} N "
+                                         f"({100 * fig.force_error_share:.2f} % of the peak)",
+            "MuJoCo step": f"median {1e6 * sim_med:.0f} us, p95 {1e6 * sim_p95:.0f} us",
+            "real-time factor": f"{fig.real_time_factor:.2f}",
+        },
+    )
+
+
+class _Parser(argparse.ArgumentParser):
+    """Bad arguments: one line on stderr and exit status 2 (no usage dump, no traceback)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    solvers = available_solvers()
+    parser = _Parser(
+        prog="ocra-demo",
+        description="iCub standing on two feet in closed loop (CoM sway +-3 cm at 0.5 Hz, "
+                    "right hand to a point 10 cm away), headless, with a summary.",
+        epilog="Examples: ocra-demo; ocra-demo --controller hocra --plot run.png; "
+               "ocra-demo --sim integrated --duration 2",
+    )
+    parser.add_argument("--sim", default="mujoco", choices=["mujoco", "integrated"],
+                        help="mujoco: iCub simulated in MuJoCo (default); integrated: the QP's "
+                             "own accelerations integrated")
+    parser.add_argument("--duration", type=float, default=5.0,
+                        help="simulated seconds (default 5)")
+    parser.add_argument("--controller", default="wocra", choices=list(CONTROLLERS),
+                        help="weighted (wocra, default), hierarchical (hocra) or hybrid")
+    parser.add_argument("--solver", default="daqp", choices=solvers,
+                        help=f"QP solver, one of {', '.join(solvers)} (default daqp)")
+    parser.add_argument("--formulation", default="reduced",
+                        choices=["full", "reduced", "acc_force"],
+                        help="QP formulation (default reduced)")
+    parser.add_argument("--log", metavar="NPZ", help="save the telemetry to this .npz file")
+    parser.add_argument("--plot", metavar="PNG", help="plot the telemetry to this .png file")
+    parser.add_argument("--render", metavar="PNG",
+                        help="save a picture of the final state (--sim mujoco)")
+    parser.add_argument("--viewer", action="store_true",
+                        help="show MuJoCo's viewer where a display exists (--sim mujoco)")
+    return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``ocra-demo``."""
-    parser = argparse.ArgumentParser(prog="ocra-demo", description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds")
-    parser.add_argument("--solver", default="daqp")
-    parser.add_argument("--formulation", default="reduced",
-                        choices=["full", "reduced", "acc_force"])
-    parser.add_argument("--log", help="save the telemetry to this .npz file")
-    parser.add_argument("--plot", help="plot the telemetry to this .png file")
+    parser = _parser()
     args = parser.parse_args(argv)
-    recorder = Recorder() if (args.log or args.plot) else None
-    print(f"iCub standing demo: WOCRA, solver {args.solver}, {args.formulation} formulation, "
-          f"{args.duration:.1f} s closed loop (integrated QP accelerations)")
-    summary = run_standing_demo(args.duration, solver=args.solver,
-                                formulation=args.formulation, recorder=recorder)
+    if not (math.isfinite(args.duration) and 0 < args.duration <= 3600):
+        parser.error(f"--duration: expected simulated seconds in (0, 3600], got {args.duration}")
+    if args.sim == "integrated" and (args.render or args.viewer):
+        parser.error("--render and --viewer need --sim mujoco")
+    if args.plot:
+        try:
+            from ocra_utils.plots import check_matplotlib
+
+            check_matplotlib()
+        except ModuleNotFoundError as exc:
+            parser.exit(1, f"ocra-demo: --plot: {exc}\n")
+    recorder = Recorder(capacity=round(args.duration / 1e-3) + 1,
+                        meta={"robot": "iCubGazeboV2_5", "sim": args.sim,
+                              "controller": args.controller, "solver": args.solver}
+                        ) if (args.log or args.plot) else None
+    where = ("iCub in MuJoCo, measured in MuJoCo" if args.sim == "mujoco"
+             else "integrated QP accelerations")
+    print(f"iCub standing demo: {args.controller.upper()}, solver {args.solver}, "
+          f"{args.formulation} formulation, {args.duration:.1f} s closed loop ({where})")
+    try:
+        if args.sim == "mujoco":
+            summary = run_mujoco_demo(args.duration, solver=args.solver,
+                                      formulation=args.formulation, controller=args.controller,
+                                      recorder=recorder, viewer=args.viewer,
+                                      render=args.render)
+        else:
+            if recorder is not None:
+                recorder.meta["joints"] = list(load_model().joint_names)
+            summary = run_standing_demo(args.duration, solver=args.solver,
+                                        formulation=args.formulation,
+                                        controller=args.controller, recorder=recorder)
+    except OcraError as exc:
+        parser.exit(1, f"ocra-demo: {exc}\n")
     print(summary.table())
     if recorder is not None and args.log:
         recorder.save(args.log)
@@ -209,8 +325,11 @@ def main(argv: list[str] | None = None) -> int:
     if recorder is not None and args.plot:
         from ocra_utils.plots import plot_run
 
-        plot_run(recorder, args.plot, title="iCub standing demo")
+        plot_run(recorder, args.plot, title=f"iCub standing demo ({args.sim}, "
+                                            f"{args.controller}, {args.solver})")
         print(f"  plot saved to {args.plot}")
+    if args.render:
+        print(f"  picture saved to {args.render}")
     ok = summary.fallbacks == 0 and summary.com_rms_error < 5e-3
     return 0 if ok else 1
 

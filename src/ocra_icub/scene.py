@@ -158,8 +158,13 @@ def build_scene(
         contype=0, conaffinity=1 if model.floating_base else 0, material="floor",
         friction=(friction, 0.005, 0.0001), solref=solref,
     )
-    spec.worldbody.add_light(pos=(0.0, -1.0, 3.0), dir=(0.0, 0.3, -1.0),
-                             diffuse=(0.8, 0.8, 0.8), castshadow=True)
+    spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+                     builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT, width=256, height=256,
+                     rgb1=(0.92, 0.94, 0.97), rgb2=(0.55, 0.62, 0.72))
+    spec.worldbody.add_light(pos=(1.0, -1.0, 3.0), dir=(-0.3, 0.3, -1.0),
+                             diffuse=(0.7, 0.7, 0.7), castshadow=True)
+    spec.visual.headlight.ambient = (0.35, 0.35, 0.35)
+    spec.visual.headlight.diffuse = (0.4, 0.4, 0.4)
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
 

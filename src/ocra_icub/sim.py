@@ -283,9 +283,9 @@ class ICubSim:
         *,
         width: int = 640,
         height: int = 480,
-        distance: float = 2.0,
-        azimuth: float = 150.0,
-        elevation: float = -12.0,
+        distance: float = 1.7,
+        azimuth: float = 210.0,
+        elevation: float = -10.0,
         lookat: npt.ArrayLike | None = None,
     ) -> np.ndarray:
         """Render the current state offscreen; returns ``(height, width, 3)`` ``uint8`` RGB.

@@ -17,9 +17,32 @@ import numpy as np
 from .errors import InvalidValueError, UnknownNameError
 from .telemetry import META_KEY, Recorder
 
-__all__ = ["load_run_data", "plot_run"]
+__all__ = ["CHANNELS", "check_matplotlib", "load_run_data", "plot_run"]
 
 _MAX_LEGEND = 8  # more lines than this in a panel: no legend
+_TOP_TORQUES = 4  # joints drawn by name in the torque panel
+_BUDGET = 1e-3  # the 1 kHz cycle budget [s]
+
+#: The channel names :func:`plot_run` understands (SI units; one row per control cycle).
+CHANNELS: dict[str, str] = {
+    "t": "time [s] (the x axis; the cycle index when absent)",
+    "error/<task>": "a task's error, vector or scalar [m or rad]: drawn as its norm, log scale",
+    "com, com_ref": "measured and reference centre of mass (3,) [m]: the lateral (y) sway",
+    "tau_ratio": "|tau| / tau_max per joint: the envelope and the largest joints",
+    "tau": "joint torques [Nm]: the joints with the largest peaks (when no tau_ratio)",
+    "force/<contact>": "measured contact force (3,) or wrench (6,) [N, Nm]: the normal force",
+    "qp_force/<contact>": "the QP's force on that contact (3,) [N]: dashed, beside it",
+    "cycle_time, time/<phase>": "seconds per cycle or phase: ms, log scale, the 1 ms budget",
+    "eom_residual": "relative equations-of-motion residual: log scale",
+}
+
+
+def check_matplotlib() -> None:
+    """Raise :class:`ModuleNotFoundError` (with the install command) if matplotlib is missing.
+
+    Call it before a long run whose end is a plot.
+    """
+    _import_matplotlib()
 
 
 def _import_matplotlib() -> tuple[Any, Any]:
@@ -67,17 +90,23 @@ def plot_run(
     *,
     title: str | None = None,
     dpi: int = 100,
+    joint_names: Iterable[str] | None = None,
 ) -> Path:
     """Plot a run in stacked panels sharing the time axis, and write a PNG.
 
-    Panels, each drawn only when its channels exist:
+    Panels, each drawn only when its channels exist (names: :data:`CHANNELS`):
 
-    1. task errors: every channel named ``error/...``, as the norm ``‖e‖`` of each (the value
-       itself for a scalar error);
-    2. joint torques ``tau`` [N·m], one line per joint;
-    3. timings: ``time/solve`` and every other ``time/...`` channel, recorded in seconds and
-       drawn in milliseconds;
-    4. one panel per name in ``channels`` (one line per component).
+    1. task errors: the norm ``‖e‖`` of each ``error/...`` channel [m or rad], log scale;
+    2. the CoM sway: ``com`` and ``com_ref``, lateral (y) component [mm];
+    3. torques: ``tau_ratio`` (``|tau| / tau_max``): the largest over the joints and the
+       :data:`_TOP_TORQUES` joints with the largest peaks, by name, and the limit 1; without
+       it, ``tau`` [N·m] of the joints with the largest peaks;
+    4. contact forces: the normal (z) component of each ``force/...`` channel [N], and of
+       the QP's ``qp_force/...`` beside it (dashed);
+    5. timings: ``cycle_time`` and every ``time/...`` channel [ms], log scale, with the
+       1 ms budget of a 1 kHz loop;
+    6. ``eom_residual``, log scale;
+    7. one panel per name in ``channels`` (one line per component).
 
     The time axis is the ``t`` channel [s] if there is one, else the cycle index.
 
@@ -88,6 +117,8 @@ def plot_run(
         channels: names of further channels to draw.
         title: a title over the figure.
         dpi: resolution of the image.
+        joint_names: names of the joints (the columns of ``tau``/``tau_ratio``) for the
+            legend; default: the run's ``meta["joints"]`` if it has one, else indices.
 
     Returns:
         the path of the written image.
@@ -98,7 +129,15 @@ def plot_run(
         InvalidValueError: there is nothing to plot, or the arrays do not share one length.
     """
     Figure, FigureCanvasAgg = _import_matplotlib()
-    data = load_run_data(run)
+    meta = getattr(run, "meta", None)
+    if isinstance(run, (str, os.PathLike)):
+        loaded = Recorder.load(run)
+        meta, data = loaded.meta, dict(loaded)
+    else:
+        data = load_run_data(run)
+    if joint_names is None and isinstance(meta, Mapping) and "joints" in meta:
+        joint_names = meta["joints"]
+    names = list(joint_names) if joint_names is not None else None
     extra = list(channels)
     for name in extra:
         if name not in data:
@@ -117,53 +156,95 @@ def plot_run(
         xlabel = "cycle"
     n = x.shape[0]
 
-    # one (ylabel, [(line label, (n, k) rows)]) per panel
-    panels: list[tuple[str, list[tuple[str, np.ndarray]]]] = []
+    def joint(j: int) -> str:
+        return names[j] if names is not None and j < len(names) else f"joint {j}"
+
+    # one panel: (ylabel, [(label, values (n,), style)], log scale, horizontal line or None)
+    panels: list[tuple[str, list[tuple[str, np.ndarray, str]], bool, float | None]] = []
     errors = [k for k in data if k.startswith("error/")]
     if errors:
         lines = []
         for name in errors:
             rows = _rows(data[name], n, name)
-            if rows.shape[1] == 1:
-                lines.append((name[len("error/") :], rows))
-            else:
-                lines.append(
-                    (name[len("error/") :] + " ‖e‖", np.linalg.norm(rows, axis=1)[:, None])
-                )
-        panels.append(("task error", lines))
-    if "tau" in data and "tau" not in extra:
-        panels.append(("τ [N·m]", [("tau", _rows(data["tau"], n, "tau"))]))
-    timings = sorted((k for k in data if k.startswith("time/")), key=lambda k: k != "time/solve")
+            norm = np.abs(rows[:, 0]) if rows.shape[1] == 1 else np.linalg.norm(rows, axis=1)
+            lines.append((f"{name[len('error/'):]} ‖e‖", norm, "-"))
+        panels.append(("task error [m or rad]", lines, True, None))
+    if "com" in data and "com_ref" in data:
+        com, ref = _rows(data["com"], n, "com"), _rows(data["com_ref"], n, "com_ref")
+        panels.append(("CoM y [mm]", [("reference", 1e3 * ref[:, 1], "--"),
+                                      ("measured", 1e3 * com[:, 1], "-")], False, None))
+    if "tau_ratio" in data or ("tau" in data and "tau" not in extra):
+        ratio = "tau_ratio" in data
+        rows = np.abs(_rows(data["tau_ratio" if ratio else "tau"], n, "tau"))
+        top = np.argsort(np.nan_to_num(rows).max(axis=0))[::-1][:_TOP_TORQUES]
+        lines = [(joint(j), rows[:, j], "-") for j in top]
+        if ratio:
+            lines.insert(0, ("largest of all joints", rows.max(axis=1), "k-"))
+            panels.append(("|τ| / τ_max", lines, False, 1.0))
+        else:
+            panels.append(("|τ| [N·m]", lines, False, None))
+    forces = [k for k in data if k.startswith("force/")]
+    if forces:
+        lines = []
+        for name in forces:
+            contact = name[len("force/"):]
+            lines.append((f"{contact} (measured)", _rows(data[name], n, name)[:, 2], "-"))
+            planned = f"qp_force/{contact}"
+            if planned in data:
+                lines.append((f"{contact} (QP)", _rows(data[planned], n, planned)[:, 2], "--"))
+        panels.append(("normal force [N]", lines, False, None))
+    timings = [k for k in ("cycle_time",) if k in data]
+    timings += sorted((k for k in data if k.startswith("time/")), key=lambda k: k != "time/solve")
     if timings:
-        lines = [(k[len("time/") :], 1e3 * _rows(data[k], n, k)) for k in timings]
-        panels.append(("time [ms]", lines))
+        lines = [(k[len("time/"):] if k.startswith("time/") else "cycle (model + control)",
+                  1e3 * _rows(data[k], n, k)[:, 0], "-") for k in timings]
+        panels.append(("time [ms]", lines, True, 1e3 * _BUDGET))
+    if "eom_residual" in data:
+        panels.append(("EoM residual (relative)",
+                       [("eom_residual", _rows(data["eom_residual"], n, "eom_residual")[:, 0],
+                         ".")], True, None))
     for name in extra:
-        if name.startswith(("error/", "time/")):
+        if name.startswith(("error/", "time/")) or name in ("tau_ratio", "eom_residual"):
             continue  # already drawn above
-        panels.append((name, [(name, _rows(data[name], n, name))]))
+        rows = _rows(data[name], n, name)
+        panels.append((name, [(name if rows.shape[1] == 1 else f"{name}[{j}]", rows[:, j], "-")
+                              for j in range(rows.shape[1])], False, None))
     if not panels:
         raise InvalidValueError(
-            "nothing to plot: the run has no 'error/...', 'tau' or 'time/...' channel and no "
-            f"channels were named; it has {sorted(data)}"
+            "nothing to plot: the run has no 'error/...', 'tau', 'tau_ratio', 'force/...', "
+            f"'time/...' or 'cycle_time' channel and no channels were named; it has "
+            f"{sorted(data)}"
         )
 
-    height = 1.0 + 2.4 * len(panels)  # inches; fixed margins (no layout engine: one draw)
+    height = 1.0 + 2.2 * len(panels)  # inches; fixed margins (no layout engine: one draw)
     fig = Figure(figsize=(10.0, height))
     FigureCanvasAgg(fig)
     top = 1.0 - (0.55 if title else 0.25) / height
-    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.6 / height, top=top, hspace=0.12)
+    fig.subplots_adjust(left=0.09, right=0.80, bottom=0.6 / height, top=top, hspace=0.15)
     axes = fig.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0]
-    for ax, (ylabel, lines) in zip(axes, panels, strict=True):
-        count = 0
-        for label, rows in lines:
-            k = rows.shape[1]
-            for j in range(k):
-                ax.plot(x, rows[:, j], linewidth=1.0, label=label if k == 1 else f"{label}[{j}]")
-            count += k
+    for ax, (ylabel, lines, log, hline) in zip(axes, panels, strict=True):
+        for label, values, style in lines:
+            if log:
+                values = np.where(values > 0, values, np.nan)
+            ax.plot(x, values, style, linewidth=1.0, markersize=2, label=label)
+        if hline is not None:
+            ax.axhline(hline, color="tab:red", linestyle=":", linewidth=1.2,
+                       label="1 ms budget" if log else "limit")
+        if log:
+            ax.set_yscale("log")
+            positive = [v[np.isfinite(v) & (v > 0)] for _, v, _ in lines]
+            finite = np.concatenate(positive) if positive else np.zeros(0)
+            if finite.size:  # clip: a first-cycle spike or a 1e-16 start flatten the rest
+                lo, hi = float(np.percentile(finite, 0.5)), float(np.percentile(finite, 99.9))
+                if hline is not None:  # the budget line in view
+                    lo, hi = min(lo, hline), max(hi, hline)
+                lo = max(lo, hi * 1e-6)
+                ax.set_ylim(lo / 2, hi * 2)
         ax.set_ylabel(ylabel)
-        ax.grid(True, alpha=0.3)
-        if 1 < count <= _MAX_LEGEND or (count == 1 and len(lines) == 1 and ylabel != lines[0][0]):
-            ax.legend(loc="upper right", fontsize="small")
+        ax.grid(True, alpha=0.3, which="both" if log else "major")
+        if len(lines) + (hline is not None) <= _MAX_LEGEND:
+            ax.legend(loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize="small",
+                      frameon=False)
     axes[-1].set_xlabel(xlabel)
     if title:
         fig.suptitle(title)
