@@ -90,12 +90,15 @@ def standing_controller(
     levels: Mapping[str, int] | None = STANDING_LEVELS,
     mu: float = 0.3,
     min_normal_force: float = MIN_NORMAL_FORCE,
+    cop_margin: float = 0.0,
     **kwargs: object,
 ) -> WholeBodyController:
     """The standing controller: both soles, CoM, posture, torso, both hands.
 
     Both soles are planar contacts through their corners (``model.sole_corners``, friction
-    ``mu``, at least ``min_normal_force`` [N] per corner); CoM (kp 400, weight 100), hands
+    ``mu``, at least ``min_normal_force`` [N] per corner; ``cop_margin`` [m] moves every
+    corner that far inwards along x and y, which keeps the centre of pressure that far inside
+    the real sole edges); CoM (kp 400, weight 100), hands
     (kp 100, weight 100), chest orientation (kp 20, weight 1), posture (kp 10, weight 0.01).
     ``controller`` is a class or one of :data:`CONTROLLERS`; ``levels`` (task name -> level)
     are set after the tasks are added (``None`` leaves every task at level 0). Other keyword
@@ -107,7 +110,11 @@ def standing_controller(
         controller = CONTROLLERS[controller]
     ctrl = controller(model, **kwargs)  # type: ignore[arg-type]
     for sole in model.sole_frames:
-        ctrl.add_task(PlanarContact(sole, sole, model.sole_corners[sole], mu=mu,
+        corners = np.array(model.sole_corners[sole])
+        if cop_margin:
+            center = 0.5 * (corners.min(axis=0) + corners.max(axis=0))
+            corners[:, :2] -= cop_margin * np.sign(corners[:, :2] - center[:2])
+        ctrl.add_task(PlanarContact(sole, sole, corners, mu=mu,
                                     min_normal_force=min_normal_force))
     ctrl.add_task(CoMTask("com", kp=400.0, weight=100.0))
     ctrl.add_task(FullPostureTask("posture", kp=10.0, weight=0.01))

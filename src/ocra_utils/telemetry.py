@@ -213,8 +213,23 @@ class Recorder:
     def load(path: str | os.PathLike[str]) -> RunData:
         """Read a file written by :meth:`save`: ``{name: array}``, with ``.meta`` and
         ``.channels`` attributes (see :class:`RunData`). Files without the metadata entry
-        (any ``.npz`` of arrays) load too, with empty ``meta``."""
-        with np.load(path, allow_pickle=False) as npz:
+        (any ``.npz`` of arrays) load too, with empty ``meta``.
+
+        Raises :class:`~ocra_utils.InvalidValueError` for a file that is not such an ``.npz``
+        (and ``OSError`` for one that cannot be opened)."""
+        try:
+            npz = np.load(path, allow_pickle=False)
+        except (ValueError, EOFError) as exc:  # not an .npz/.npy, or a pickle
+            raise InvalidValueError(
+                f"{os.fspath(path)}: expected a telemetry .npz file (Recorder.save), could "
+                f"not read it ({exc})"
+            ) from exc
+        if not isinstance(npz, np.lib.npyio.NpzFile):
+            raise InvalidValueError(
+                f"{os.fspath(path)}: expected a telemetry .npz file (Recorder.save), got a "
+                "single .npy array"
+            )
+        with npz:
             arrays = {key: npz[key] for key in npz.files if key != META_KEY}
             header: dict[str, Any] = {}
             if META_KEY in npz.files:

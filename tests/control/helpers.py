@@ -10,7 +10,8 @@ from ocra_icub.demo import build_standing_controller
 
 def icub_standing(model, *, mu: float = 0.3, controller=WocraController, **kwargs):
     """The iCub standing problem: 2 feet x 4 corners, CoM, posture, torso, both hands,
-    every task at level 0."""
+    every task at level 0, no minimum normal force (the problem these tests were written on)."""
+    kwargs.setdefault("min_normal_force", 0.0)
     return build_standing_controller(model, controller, levels=None, mu=mu, **kwargs)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from ocra_icub.demo import main, run_standing_demo
@@ -48,7 +49,7 @@ def test_an_unloaded_sole_corner_keeps_the_prediction_exact():
     model = load_model()
     q, v = model.home.copy(), np.zeros(model.nv)
     model.update(q, v)
-    ctrl = build_standing_controller(model, WocraController, solver="daqp")
+    ctrl = build_standing_controller(model, WocraController, solver="daqp", min_normal_force=0.0)
     com = ctrl.get_task("com")
     com0 = model.com.copy()
     for k in range(1500):
@@ -87,3 +88,66 @@ def test_prediction_counts_of_both_kinds_of_controller():
         counts = ctrl.prediction_counts
         assert sum(counts.values()) == 5 and counts["backend"] >= 1  # the first cycle
         assert ctrl.last_predicted == (counts["predicted"] > 0)
+
+
+def test_demo_command_runs_mujoco_by_default(tmp_path, capsys):
+    """0.3 s against MuJoCo: the same summary plus MuJoCo's figures; telemetry channels."""
+    log = tmp_path / "run.npz"
+    assert main(["--duration", "0.3", "--log", str(log)]) == 0
+    out = capsys.readouterr().out
+    assert "iCub in MuJoCo" in out
+    for row in ("CoM tracking error", "predicted active set", "feet roll", "MuJoCo step",
+                "real-time factor", "sole forces, MuJoCo vs QP"):
+        assert row in out
+    data = Recorder.load(log)
+    assert data["tau"].shape == (300, 32) and data["tau_ratio"].max() <= 1.0 + 1e-9
+    assert data["force/l_sole"].shape == (300, 6) and data["qp_force/r_sole"].shape == (300, 3)
+    assert len(data.meta["joints"]) == 32
+    # the weight is carried, measured and planned alike
+    total = data["force/l_sole"][:, 2] + data["force/r_sole"][:, 2]
+    assert abs(np.median(total) - 33.06 * 9.81) < 0.01 * 33.06 * 9.81
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--solver", "foo"], "invalid choice: 'foo' (choose from"),
+    (["--controller", "tsid"], "invalid choice: 'tsid'"),
+    (["--duration", "-1"], "expected simulated seconds"),
+    (["--sim", "integrated", "--viewer"], "need --sim mujoco"),
+])
+def test_demo_bad_arguments_give_one_line(argv, message, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_demo_help_lists_the_choices_in_plain_text(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    out = capsys.readouterr().out
+    assert "daqp" in out and "quadprog" in out and "hocra" in out and "integrated" in out
+    assert "``" not in out and ":func:" not in out and ":class:" not in out
+
+
+def test_demo_plot_checks_matplotlib_before_running(monkeypatch, capsys, tmp_path):
+    import sys
+
+    for name in [m for m in sys.modules if m == "matplotlib" or m.startswith("matplotlib.")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    with pytest.raises(SystemExit) as exc:
+        main(["--plot", str(tmp_path / "x.png"), "--duration", "1000"])
+    assert exc.value.code == 1
+    captured = capsys.readouterr()
+    assert "needs matplotlib" in captured.err and "simulated time" not in captured.out
+
+
+def test_demo_docstring_names_only_options_that_exist():
+    import re
+
+    from ocra_icub import demo
+
+    named = set(re.findall(r"``(--[a-z-]+)", demo.__doc__))
+    parser_options = {o for a in demo._parser()._actions for o in a.option_strings}
+    assert named and named <= parser_options

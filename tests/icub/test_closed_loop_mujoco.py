@@ -1,0 +1,86 @@
+"""The standing controller against iCub in MuJoCo: torques every 1 ms, nothing else holding
+the robot, every figure measured by MuJoCo (issue 9's targets)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ocra_icub import ICubSim
+from ocra_icub.scenarios import Push, bisect_push, run_scenario, standing_controller
+
+
+def _pair(controller="wocra", **kwargs):
+    sim = ICubSim(visual=False)
+    return sim, standing_controller(sim.model, controller, solver="daqp", dt=sim.dt, **kwargs)
+
+
+def test_sway_is_tracked_with_the_feet_flat_and_the_forces_as_planned():
+    """CoM +-3 cm sideways at 0.5 Hz for 4 s (two periods, the first ramping up)."""
+    sim, ctrl = _pair()
+    fig = run_scenario(sim, ctrl, 4.0, sway=0.03, check_eom_every=20)
+    assert not fig.fell and fig.fallbacks == 0
+    assert fig.com_rms_error < 1e-3
+    assert fig.foot_slip < 1e-3
+    assert fig.foot_roll < 0.5
+    assert fig.force_error_share < 0.02
+    assert fig.min_sole_force > 4 * 5.0  # both soles stay loaded
+    assert fig.max_torque_ratio <= 1.0 + 1e-6
+    assert fig.max_eom_residual < 1e-8
+
+
+def test_right_hand_reaches_10cm_forward_in_2s():
+    sim, ctrl = _pair()
+    fig = run_scenario(sim, ctrl, 2.2, reach=(0.10, 0.0, 0.0))
+    assert not fig.fell and fig.fallbacks == 0
+    assert fig.hand_error_at_2s < 1e-2
+    assert fig.foot_slip < 1e-3 and fig.foot_roll < 0.5
+
+
+@pytest.mark.parametrize("controller", ["hocra", "hybrid"])
+def test_hierarchical_controllers_stand_and_sway(controller):
+    sim, ctrl = _pair(controller)
+    fig = run_scenario(sim, ctrl, 1.5, sway=0.03)
+    assert not fig.fell and fig.fallbacks == 0
+    assert fig.com_rms_error < 1e-3 and fig.foot_slip < 1e-3
+
+
+def test_a_push_is_felt_and_recovered():
+    """A 40 N lateral chest push for 0.2 s: the CoM moves, the robot comes back, feet still."""
+    sim, ctrl = _pair()
+    fig = run_scenario(sim, ctrl, 2.2, push=Push((0.0, 40.0, 0.0), start=0.2))
+    assert fig.com_max_error > 1e-3  # the push did something (standing still: 0.02 mm)
+    assert fig.clean, fig
+
+
+@pytest.mark.slow
+def test_30s_stand_keeps_the_base_within_1mm():
+    sim, ctrl = _pair()
+    fig = run_scenario(sim, ctrl, 30.0, check_eom_every=10**9)
+    assert not fig.fell and fig.fallbacks == 0
+    assert fig.base_drift < 1e-3
+    assert fig.foot_slip < 1e-3
+
+
+@pytest.mark.slow
+def test_min_normal_force_keeps_the_feet_flat_under_a_push():
+    """45 N lateral: with the default minimum normal force the recovery is clean; with none
+    the QP unloads a sole edge and the foot rolls."""
+    push = Push((0.0, 45.0, 0.0), start=0.2)
+    with_min = run_scenario(*_pair(), 2.2, push=push)
+    without = run_scenario(*_pair(min_normal_force=0.0), 2.2, push=push)
+    assert with_min.clean, with_min
+    assert not without.clean
+    assert without.foot_roll > 2 * with_min.foot_roll
+
+
+@pytest.mark.slow
+def test_push_bisection_meets_the_lateral_targets():
+    """WOCRA survives 80 N and recovers cleanly from 45 N (0.2 s lateral chest pushes)."""
+    survived, _ = bisect_push(_pair, (0.0, 1.0, 0.0), low=40.0, high=120.0, tolerance=10.0,
+                              settle=0.2, recover=1.5)
+    clean, _ = bisect_push(_pair, (0.0, 1.0, 0.0), low=20.0, high=100.0, tolerance=10.0,
+                           settle=0.2, recover=1.5, criterion="clean")
+    assert survived >= 80.0
+    assert clean >= 45.0
+    assert np.isfinite(survived + clean)
