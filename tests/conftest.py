@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -41,6 +43,12 @@ def random_state(model, rng: np.random.Generator, spread: float = 0.3, speed: fl
     q[first:] = np.clip(q[first:], lo[first:] + 1e-3, hi[first:] - 1e-3)
     v = rng.normal(scale=speed, size=model.nv)
     return q, v
+
+
+def pytest_configure(config):
+    """Offscreen rendering on the CPU (OSMesa, Debian package libosmesa6) unless the caller
+    chose a backend; set before any test imports mujoco, which reads it once."""
+    os.environ.setdefault("MUJOCO_GL", "osmesa")
 
 
 def pytest_collection_modifyitems(config, items):
