@@ -16,10 +16,17 @@ are shared and noisy: compare controllers within one run.
 
 ``--push`` instead finds, by bisection, the largest 0.2 s chest push (lateral and frontal)
 each controller survives and the largest it recovers from cleanly (slow: a few minutes).
+``--figures`` measures everything docs/benchmarks.md reports, per controller: a 30 s stand
+(base drift, foot slip), the sway (CoM RMS error from MuJoCo's CoM, foot slip and roll,
+measured against QP sole forces), the right hand 10 cm forward (error at 2 s), the push
+limits, with ``--min-normal-force`` per sole corner [N] (default: the standing set's).
+``--plot-push PNG`` draws a lateral push recovery, with and without the minimum normal force.
 
     python bench/sim.py                                   # wocra, hocra, hybrid
     python bench/sim.py --controller wocra --duration 10 --json
     python bench/sim.py --push --controller wocra --tolerance 2
+    python bench/sim.py --figures --json > figures.json   # slow: about 10 minutes
+    python bench/sim.py --plot-push docs/img/push_recovery.png --push-force 50
 """
 
 from __future__ import annotations
@@ -28,8 +35,18 @@ import argparse
 import json
 import sys
 
+import numpy as np
+
 from ocra_icub import ICubSim
-from ocra_icub.scenarios import CONTROLLERS, bisect_push, run_scenario, standing_controller
+from ocra_icub.scenarios import (
+    CONTROLLERS,
+    MIN_NORMAL_FORCE,
+    Push,
+    bisect_push,
+    run_scenario,
+    standing_controller,
+)
+from ocra_utils import Recorder
 
 PARTS = ("model", "controller", "sim")
 DIRECTIONS = {"lateral": (0.0, 1.0, 0.0), "frontal": (1.0, 0.0, 0.0)}
@@ -48,12 +65,14 @@ def measure(controller: str, solver: str, duration: float) -> dict:
     return out
 
 
-def push_limits(controller: str, solver: str, tolerance: float, high: float) -> dict:
+def push_limits(controller: str, solver: str, tolerance: float, high: float,
+                fmin: float = MIN_NORMAL_FORCE) -> dict:
     """Largest survived and largest clean push [N], lateral and frontal."""
 
     def make():
         sim = ICubSim(visual=False)
-        return sim, standing_controller(sim.model, controller, solver=solver, dt=sim.dt)
+        return sim, standing_controller(sim.model, controller, solver=solver, dt=sim.dt,
+                                        min_normal_force=fmin)
 
     out = {}
     for name, u in DIRECTIONS.items():
@@ -62,6 +81,81 @@ def push_limits(controller: str, solver: str, tolerance: float, high: float) -> 
             for crit in ("survived", "clean")
         }
     return out
+
+
+def figures(controller: str, solver: str, tolerance: float, high: float, fmin: float) -> dict:
+    """Every figure of docs/benchmarks.md for one controller (SI units; roll in degrees)."""
+
+    def run(duration: float, **kwargs):
+        with ICubSim(visual=False) as sim:
+            ctrl = standing_controller(sim.model, controller, solver=solver, dt=sim.dt,
+                                       min_normal_force=fmin)
+            return run_scenario(sim, ctrl, duration, check_eom_every=10**9, **kwargs)
+
+    stand, sway, reach = run(30.0), run(10.0, sway=0.03), run(2.5, reach=(0.10, 0.0, 0.0))
+    return {
+        "stand_30s": {"fell": stand.fell, "base_drift_m": stand.base_drift,
+                      "foot_slip_m": stand.foot_slip, "fallbacks": stand.fallbacks},
+        "sway_10s": {"fell": sway.fell, "com_rms_m": sway.com_rms_error,
+                     "com_max_m": sway.com_max_error, "foot_slip_m": sway.foot_slip,
+                     "foot_roll_deg": sway.foot_roll, "min_sole_force_N": sway.min_sole_force,
+                     "force_rms_difference_N": sway.force_rms_difference,
+                     "peak_sole_force_N": sway.peak_sole_force,
+                     "force_error_share": sway.force_error_share,
+                     "real_time_factor": sway.real_time_factor,
+                     **{f"{p}_median_us": 1e6 * sway.timing(p)[0] for p in PARTS},
+                     **{f"{p}_p95_us": 1e6 * sway.timing(p)[1] for p in PARTS}},
+        "reach_10cm": {"fell": reach.fell, "hand_error_at_2s_m": reach.hand_error_at_2s,
+                       "foot_slip_m": reach.foot_slip},
+        "push_limits_N": push_limits(controller, solver, tolerance, high, fmin),
+    }
+
+
+def plot_push(out: str, force: float, solver: str) -> None:
+    """A lateral chest push, with the standing set's minimum normal force and without."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    runs = {}
+    for label, fmin in ((f"min. normal force {MIN_NORMAL_FORCE:g} N per corner",
+                         MIN_NORMAL_FORCE), ("no minimum normal force", 0.0)):
+        rec = Recorder()
+        with ICubSim(visual=False) as sim:
+            ctrl = standing_controller(sim.model, "wocra", solver=solver, dt=sim.dt,
+                                       min_normal_force=fmin)
+            fig_ = run_scenario(sim, ctrl, 2.5, push=Push((0.0, force, 0.0), 0.3), recorder=rec)
+        runs[label] = (rec.as_dict(), fig_)
+    fig = Figure(figsize=(9.0, 7.5))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(3, 1, sharex=True)
+    fig.subplots_adjust(left=0.1, right=0.97, top=0.93, bottom=0.08, hspace=0.12)
+    for (label, (data, result)), color in zip(runs.items(), ("tab:blue", "tab:red"),
+                                               strict=True):
+        t = data["t"]
+        axes[0].plot(t, 1e3 * (data["com"][:, 1] - data["com"][0, 1]), color=color,
+                     label=f"{label}: slip {1e3 * result.foot_slip:.1f} mm, roll "
+                           f"{result.foot_roll:.2f} deg")
+        for sole, style in (("l_sole", "-"), ("r_sole", "--")):
+            axes[1].plot(t, data[f"force/{sole}"][:, 2], style, color=color, linewidth=1.0,
+                         label=f"{sole}" if color == "tab:blue" else None)
+        for sole, style, center in (("l_sole", "-", 0.005), ("r_sole", "--", -0.005)):
+            w = data[f"force/{sole}"]  # about the sole origin; sole axes = world axes here
+            loaded = w[:, 2] > 1.0
+            cop_y = np.where(loaded, w[:, 3] / np.where(loaded, w[:, 2], 1.0), np.nan)
+            axes[2].plot(t, 1e3 * (cop_y - center), style, color=color, linewidth=1.0)
+    for ax in axes:
+        ax.axvspan(0.3, 0.5, color="0.85", zorder=0)
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel("CoM y [mm]")
+    axes[0].legend(loc="lower right", fontsize="small")
+    axes[1].set_ylabel("sole normal force [N]\n(measured: l solid, r dashed)")
+    axes[1].legend(loc="upper right", fontsize="small")
+    for edge in (-36.0, 36.0):
+        axes[2].axhline(edge, color="k", linestyle=":", linewidth=1.0)
+    axes[2].set_ylabel("lateral CoP in each sole [mm]\n(dotted: the sole edges)")
+    axes[2].set_xlabel("time [s] (grey: the push)")
+    fig.suptitle(f"iCub in MuJoCo, WOCRA: {force:g} N lateral chest push for 0.2 s")
+    fig.savefig(out, dpi=100)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -75,10 +169,29 @@ def main(argv: list[str] | None = None) -> int:
                         help="push bisection tolerance [N]")
     parser.add_argument("--max-force", type=float, default=300.0,
                         help="push bisection upper bound [N]")
+    parser.add_argument("--figures", action="store_true",
+                        help="measure every figure of docs/benchmarks.md (slow)")
+    parser.add_argument("--min-normal-force", type=float, default=MIN_NORMAL_FORCE,
+                        help="per sole corner, for --figures [N]")
+    parser.add_argument("--plot-push", metavar="PNG", help="draw a push recovery")
+    parser.add_argument("--push-force", type=float, default=50.0,
+                        help="lateral push for --plot-push [N]")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
     if not args.duration > 0:
         parser.error(f"--duration: expected simulated seconds > 0, got {args.duration}")
+
+    if args.plot_push:
+        plot_push(args.plot_push, args.push_force, args.solver)
+        print(f"push recovery plot saved to {args.plot_push}")
+        return 0
+    if args.figures:
+        results = {c: figures(c, args.solver, args.tolerance, args.max_force,
+                              args.min_normal_force) for c in args.controller}
+        json.dump({"solver": args.solver, "min_normal_force_N": args.min_normal_force,
+                   "tolerance_N": args.tolerance, "controllers": results}, sys.stdout, indent=1)
+        print()
+        return 0
 
     if args.push:
         results = {c: push_limits(c, args.solver, args.tolerance, args.max_force)

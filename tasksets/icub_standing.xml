@@ -2,7 +2,9 @@
 <!--
   iCub standing on both feet (icub-models iCubGazeboV2_5, floating base).
 
-  Both soles are flat contacts through their four corners (friction 0.3); the CoM, the
+  Both soles are flat contacts through their four corners (friction 0.3, at least 2.5 N on
+  each corner: with none, the QP moves the centre of pressure onto a sole edge and the foot
+  rolls under a push; docs/simulation.md shows it measured in MuJoCo); the CoM, the
   chest orientation, the posture and both hands hold where they are when the task set is
   added (no <desired>), so the robot stays still until a client moves a target.
   Weights: CoM 100 and hands 100 dominate, the torso 1 and the posture 0.01 only use the
@@ -12,7 +14,7 @@
 -->
 <taskset robot="icub">
   <task name="l_sole" type="planarcontact">
-    <params mu="0.3"/>
+    <params mu="0.3" minNormalForce="2.5"/>
     <segment>l_sole</segment>
     <offset x="0.1065" y="0.041" z="0"/>
     <offset x="0.1065" y="-0.031" z="0"/>
@@ -20,7 +22,7 @@
     <offset x="-0.0535" y="0.041" z="0"/>
   </task>
   <task name="r_sole" type="planarcontact">
-    <params mu="0.3"/>
+    <params mu="0.3" minNormalForce="2.5"/>
     <segment>r_sole</segment>
     <offset x="0.1065" y="0.031" z="0"/>
     <offset x="0.1065" y="-0.041" z="0"/>

@@ -70,7 +70,7 @@ STANDING_LEVELS: dict[str, int] = {"com": 0, "torso": 1, "r_hand": 1, "l_hand": 
 
 #: The standing set's minimum normal force per sole corner [N] (see docs/simulation.md: with
 #: 0 the QP unloads a sole edge, and the foot rolls under sway and pushes).
-MIN_NORMAL_FORCE = 5.0
+MIN_NORMAL_FORCE = 2.5
 
 #: A fall: the CoM more than this below its start height [m] ...
 FALL_HEIGHT = 0.10

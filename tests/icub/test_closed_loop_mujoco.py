@@ -7,7 +7,13 @@ import numpy as np
 import pytest
 
 from ocra_icub import ICubSim
-from ocra_icub.scenarios import Push, bisect_push, run_scenario, standing_controller
+from ocra_icub.scenarios import (
+    MIN_NORMAL_FORCE,
+    Push,
+    bisect_push,
+    run_scenario,
+    standing_controller,
+)
 
 
 def _pair(controller="wocra", **kwargs):
@@ -24,7 +30,7 @@ def test_sway_is_tracked_with_the_feet_flat_and_the_forces_as_planned():
     assert fig.foot_slip < 1e-3
     assert fig.foot_roll < 0.5
     assert fig.force_error_share < 0.02
-    assert fig.min_sole_force > 4 * 5.0  # both soles stay loaded
+    assert fig.min_sole_force > 4 * MIN_NORMAL_FORCE  # both soles stay loaded
     assert fig.max_torque_ratio <= 1.0 + 1e-6
     assert fig.max_eom_residual < 1e-8
 
