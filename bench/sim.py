@@ -20,13 +20,16 @@ each controller survives and the largest it recovers from cleanly (slow: a few m
 (base drift, foot slip), the sway (CoM RMS error from MuJoCo's CoM, foot slip and roll,
 measured against QP sole forces), the right hand 10 cm forward (error at 2 s), the push
 limits, with ``--min-normal-force`` per sole corner [N] (default: the standing set's).
-``--plot-push PNG`` draws a lateral push recovery, with and without the minimum normal force.
+``--plot-push PNG`` draws a lateral push recovery, with and without the minimum normal force;
+``--render PNG`` takes the README's picture (iCub after 1 s of standing; needs an OpenGL,
+e.g. ``MUJOCO_GL=osmesa``).
 
     python bench/sim.py                                   # wocra, hocra, hybrid
     python bench/sim.py --controller wocra --duration 10 --json
     python bench/sim.py --push --controller wocra --tolerance 2
     python bench/sim.py --figures --json > figures.json   # slow: about 10 minutes
     python bench/sim.py --plot-push docs/img/push_recovery.png --push-force 50
+    MUJOCO_GL=osmesa python bench/sim.py --render docs/img/icub_mujoco.png
 """
 
 from __future__ import annotations
@@ -172,15 +175,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--figures", action="store_true",
                         help="measure every figure of docs/benchmarks.md (slow)")
     parser.add_argument("--min-normal-force", type=float, default=MIN_NORMAL_FORCE,
-                        help="per sole corner, for --figures [N]")
+                        help="per sole corner, for --figures and --push [N]")
     parser.add_argument("--plot-push", metavar="PNG", help="draw a push recovery")
     parser.add_argument("--push-force", type=float, default=50.0,
                         help="lateral push for --plot-push [N]")
+    parser.add_argument("--render", metavar="PNG", help="a picture of iCub standing")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
     if not args.duration > 0:
         parser.error(f"--duration: expected simulated seconds > 0, got {args.duration}")
 
+    if args.render:
+        with ICubSim() as sim:
+            ctrl = standing_controller(sim.model, "wocra", solver=args.solver, dt=sim.dt)
+            run_scenario(sim, ctrl, 1.0)
+            sim.render(args.render, width=560, height=480)
+        print(f"picture saved to {args.render}")
+        return 0
     if args.plot_push:
         plot_push(args.plot_push, args.push_force, args.solver)
         print(f"push recovery plot saved to {args.plot_push}")
@@ -194,8 +205,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     if args.push:
-        results = {c: push_limits(c, args.solver, args.tolerance, args.max_force)
-                   for c in args.controller}
+        results = {c: push_limits(c, args.solver, args.tolerance, args.max_force,
+                                  args.min_normal_force) for c in args.controller}
         if args.json:
             json.dump({"solver": args.solver, "tolerance_N": args.tolerance,
                        "push_limits_N": results}, sys.stdout, indent=1)

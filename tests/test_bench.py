@@ -41,3 +41,17 @@ def test_priorities_table(config, capsys):
     assert priorities.main(["--cycles", "20", "--configs", config]) == 0
     out = capsys.readouterr().out
     assert "wocra" in out and config in out
+
+
+def test_sim_json_side_by_side(capsys):
+    """bench/sim.py: the three controllers against MuJoCo, real-time factor and parts."""
+    sim = _script("sim")
+    assert sim.main(["--duration", "0.2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["controllers"]) == {"wocra", "hocra", "hybrid"}
+    for r in out["controllers"].values():
+        assert r["real_time_factor"] > 0 and r["fallbacks"] == 0 and not r["fell"]
+        for part in ("model", "controller", "sim"):
+            assert 0 < r[part]["median_us"] <= r[part]["p95_us"]
+    assert sim.main(["--duration", "0.1", "--controller", "wocra"]) == 0
+    assert "RTF" in capsys.readouterr().out
