@@ -212,8 +212,14 @@ def run_mujoco_demo(
                                          formulation=formulation, dt=sim.dt)
         on_step = None
         if viewer and sim.open_viewer():
-            def on_step(s: ICubSim) -> None:  # about real time, for a person watching
-                s.sync()
+            start = time.perf_counter()
+
+            def on_step(s: ICubSim) -> None:  # paced to real time, for a person watching
+                ahead = s.time - (time.perf_counter() - start)
+                if ahead > 0.01:
+                    time.sleep(ahead)
+                if s.time % 0.02 < s.dt:  # 50 frames per second
+                    s.sync()
         if recorder is not None:
             recorder.meta.setdefault("joints", list(sim.model.joint_names))
         fig = run_scenario(sim, ctrl, duration, sway=0.03, reach=HAND_OFFSET,

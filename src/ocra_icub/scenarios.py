@@ -272,8 +272,9 @@ def run_scenario(
             eom = max(eom, result.eom_residual)
         ratio = max(ratio, float(np.max(np.abs(result.tau) / model.tau_max)))
         if recorder is not None:
-            _record(recorder, sim, ctrl, result, t, com_ref, target, wrenches,
-                    (t_model[k], t_ctrl[k], t_sim[k]))
+            _record(recorder, sim, result, t, com_ref, target, wrenches,
+                    (t_model[k], t_ctrl[k], t_sim[k]),
+                    eom if result.ok and k % check_eom_every == 0 else None)
         # after the step: where the robot went
         slip = max(slip, float(np.max(np.linalg.norm(d.xpos[sole_ids] - p_soles0, axis=1))))
         for i, sid in enumerate(sole_ids):
@@ -317,9 +318,9 @@ def _sway(com0: np.ndarray, amplitude: float, omega: float, ramp: float, t: floa
     return com0 + (0.0, y, 0.0), np.array((0.0, dy, 0.0)), np.array((0.0, ddy, 0.0))
 
 
-def _record(recorder: Recorder, sim: ICubSim, ctrl: WholeBodyController, result, t: float,
-            com_ref: np.ndarray, target: np.ndarray, wrenches: dict[str, np.ndarray],
-            times: tuple[float, float, float]) -> None:
+def _record(recorder: Recorder, sim: ICubSim, result, t: float, com_ref: np.ndarray,
+            target: np.ndarray, wrenches: dict[str, np.ndarray],
+            times: tuple[float, float, float], eom: float | None) -> None:
     model, d = sim.model, sim.data
     hand_id = sim.mjmodel.body("r_hand").id
     channels: dict[str, object] = {
@@ -331,6 +332,8 @@ def _record(recorder: Recorder, sim: ICubSim, ctrl: WholeBodyController, result,
         "cycle_time": times[0] + times[1],
         "time/model": times[0], "time/controller": times[1], "time/sim": times[2],
     }
+    if eom is not None:
+        channels["eom_residual"] = result.eom_residual
     for sole, w in wrenches.items():
         channels[f"force/{sole}"] = w
         if sole in result.contact_forces:

@@ -186,6 +186,19 @@ class ICubSim:
         w[:, 5] = ext[:, 2] + r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]
         return dict(zip(SOLE_FRAMES, w, strict=True))
 
+    def telemetry(self) -> dict[str, np.ndarray]:
+        """What MuJoCo measures, as Recorder channels (new arrays; see ``ocra-plot``)::
+
+            recorder.record(t=sim.time, **sim.telemetry(), tau=result.tau, ...)
+
+        ``com`` (3,) [m] and ``base`` (3,) [m] in the world frame, ``force/<sole>`` (6,) the
+        sole wrenches of :meth:`contact_wrenches` [N, Nm].
+        """
+        out = {"com": self.com(), "base": self.data.xpos[self._root_body].copy()}
+        for sole, w in self.contact_wrenches().items():
+            out[f"force/{sole}"] = w
+        return out
+
     def com(self) -> np.ndarray:
         """The centre of mass [m] in the world frame, computed by MuJoCo (a new array)."""
         return self.data.subtree_com[self._root_body].copy()

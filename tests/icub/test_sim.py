@@ -123,3 +123,17 @@ def test_given_model_is_simulated_as_is():
         assert s.model is model
         i = s.state_map.actuators[model.joint_index("r_elbow")]
         assert s.mjmodel.actuator_ctrlrange[i, 1] == 7.0
+
+
+def test_telemetry_channels_record(sim):
+    from ocra_utils import Recorder
+
+    sim.reset()
+    rec = Recorder()
+    hold = sim.state_map.ctrl_to_torques(sim.data.ctrl).copy()
+    for _ in range(3):
+        sim.step(hold)
+        rec.record(t=sim.time, **sim.telemetry())
+    data = rec.as_dict()
+    assert data["force/l_sole"].shape == (3, 6) and data["com"].shape == (3, 3)
+    np.testing.assert_allclose(data["com"][-1], sim.com())
