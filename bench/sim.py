@@ -22,7 +22,8 @@ measured against QP sole forces), the right hand 10 cm forward (error at 2 s), t
 limits, with ``--min-normal-force`` per sole corner [N] (default: the standing set's).
 ``--plot-push PNG`` draws a lateral push recovery, with and without the minimum normal force;
 ``--render PNG`` takes the README's picture (iCub after 1 s of standing; needs an OpenGL,
-e.g. ``MUJOCO_GL=osmesa``).
+e.g. ``MUJOCO_GL=osmesa``); ``--gif GIF`` an animation of one period of the CoM sway, seen
+from the front (20 frames per second; needs Pillow, which matplotlib installs).
 
     python bench/sim.py                                   # wocra, hocra, hybrid
     python bench/sim.py --controller wocra --duration 10 --json
@@ -30,6 +31,7 @@ e.g. ``MUJOCO_GL=osmesa``).
     python bench/sim.py --figures --json > figures.json   # slow: about 10 minutes
     python bench/sim.py --plot-push docs/img/push_recovery.png --push-force 50
     MUJOCO_GL=osmesa python bench/sim.py --render docs/img/icub_mujoco.png
+    MUJOCO_GL=osmesa python bench/sim.py --gif docs/img/sway.gif
 """
 
 from __future__ import annotations
@@ -161,6 +163,28 @@ def plot_push(out: str, force: float, solver: str) -> None:
     fig.savefig(out, dpi=100)
 
 
+def sway_gif(out: str, solver: str, fps: int = 20) -> int:
+    """Render one period of the +-3 cm CoM sway (after the ramp) to a GIF; returns the frames."""
+    from PIL import Image
+
+    frames = []
+    every = round(1.0 / (fps * 1e-3))
+    with ICubSim() as sim:
+        ctrl = standing_controller(sim.model, "wocra", solver=solver, dt=sim.dt)
+
+        def grab(s: ICubSim) -> None:
+            k = round(s.time / s.dt)
+            if k >= 1000 and k % every == 0:
+                image = s.render(width=320, height=300, distance=1.9, azimuth=180.0,
+                                 elevation=-8.0, lookat=(0.0, 0.0, 0.42))
+                frames.append(Image.fromarray(image).quantize(colors=64))
+
+        run_scenario(sim, ctrl, 3.0, sway=0.03, on_step=grab)
+    frames[0].save(out, save_all=True, append_images=frames[1:], duration=1000 // fps,
+                   loop=0, optimize=True)
+    return len(frames)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--controller", nargs="+", default=list(CONTROLLERS),
@@ -180,11 +204,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--push-force", type=float, default=50.0,
                         help="lateral push for --plot-push [N]")
     parser.add_argument("--render", metavar="PNG", help="a picture of iCub standing")
+    parser.add_argument("--gif", metavar="GIF", help="an animation of the CoM sway")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
     if not args.duration > 0:
         parser.error(f"--duration: expected simulated seconds > 0, got {args.duration}")
 
+    if args.gif:
+        n = sway_gif(args.gif, args.solver)
+        print(f"{n} frames saved to {args.gif}")
+        return 0
     if args.render:
         with ICubSim() as sim:
             ctrl = standing_controller(sim.model, "wocra", solver=args.solver, dt=sim.dt)
