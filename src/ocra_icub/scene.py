@@ -15,6 +15,8 @@
   corners. The box has zero mass and density: the sole bodies are massless in the URDF
   and in Pinocchio, and must stay so;
 * the visual meshes (for rendering) unless ``visual=False``, a floor, a light;
+* no bodies that are only frames (massless, no geometry: skin patches, IMU and F/T sensor
+  frames): Pinocchio keeps them as frames, MuJoCo would integrate them for nothing;
 * timestep ``dt``, MuJoCo's semi-implicit Euler integrator (joint damping integrated
   implicitly; ``implicitfast`` costs 40 % more per step here and changes nothing without
   damping), pyramidal friction cones.
@@ -71,6 +73,23 @@ def _urdf_text(path: str) -> str:
     return text
 
 
+def _prune_frames(spec: mujoco.MjSpec, keep: set[str]) -> None:
+    """Delete the bodies that are only frames: no mass, no joint, no geom, no child body.
+
+    The URDF has 172 of them (skin patches, IMUs, F/T sensor frames...); MuJoCo would
+    compute their kinematics every step for nothing (about a third of ``mj_step1``).
+    """
+    removed = True
+    while removed:
+        removed = False
+        for body in list(spec.bodies):
+            if (body.name not in keep and body.mass == 0.0 and body.first_body() is None
+                    and body.first_geom() is None and body.first_joint() is None
+                    and body.first_site() is None and body.parent is not None):
+                spec.delete(body)
+                removed = True
+
+
 def build_scene(
     model: RobotModel,
     *,
@@ -117,6 +136,7 @@ def build_scene(
     if not visual:
         for mesh in list(spec.meshes):
             spec.delete(mesh)
+    _prune_frames(spec, keep=set(SOLE_FRAMES))
     for joint in spec.joints:
         joint.damping = (joint_damping, 0.0, 0.0)  # MuJoCo 4: [linear, polynomial terms]
         joint.armature = armature
