@@ -66,7 +66,8 @@ class ICubSim:
         visual: load the visual meshes (needed by :meth:`render` and the viewer).
         joint_damping, armature, friction, solref: see :func:`~ocra_icub.scene.build_scene`.
         q0: the start configuration (Pinocchio's ``q``); default ``model.home``. A floating
-            base is then lowered to the settled depth (see the module docstring).
+            base whose soles are on the floor (within 2 mm) is then lowered to the settled
+            depth (see the module docstring); one in the air starts as given.
 
     Attributes:
         model: the robot model (same URDF, same corrected soles).
@@ -92,6 +93,9 @@ class ICubSim:
     ) -> None:
         self.model = load_model(variant, floating_base=not fixed_base) if model is None else model
         self.dt = float(dt)
+        self._q0 = (self.model.home if q0 is None else np.asarray(q0, dtype=float)).copy()
+        if self._q0.shape != (self.model.nq,) or not np.all(np.isfinite(self._q0)):
+            raise ShapeError(f"q0: expected {self.model.nq} finite values, got {self._q0!r}")
         self.mjmodel = build_scene(self.model, dt=self.dt, visual=visual,
                                    joint_damping=joint_damping, armature=armature,
                                    friction=friction, solref=solref)
@@ -102,9 +106,6 @@ class ICubSim:
         self._body_ids = {m.body(i).name: i for i in range(m.nbody)}
         self._sole_ids = np.array([self._body_ids[s] for s in SOLE_FRAMES])
         self._sole_roots = m.body_rootid[self._sole_ids]
-        self._q0 = (self.model.home if q0 is None else np.asarray(q0, dtype=float)).copy()
-        if self._q0.shape != (self.model.nq,):
-            raise ShapeError(f"q0: expected shape ({self.model.nq},), got {self._q0.shape}")
         self._pushes: list[tuple[int, np.ndarray, float, float]] = []
         self._renderer: mujoco.Renderer | None = None
         self._viewer = None
@@ -120,22 +121,19 @@ class ICubSim:
 
     def reset(self) -> None:
         """Back to the start state (settled on the floor, at rest), clock at 0, no pushes."""
-        mujoco.mj_resetData(self.mjmodel, self.data)
-        self.state_map.to_mujoco(self._q0, np.zeros(self.model.nv),
-                                 self.data.qpos, self.data.qvel)
+        m, d = self.mjmodel, self.data
+        mujoco.mj_resetData(m, d)
+        self.state_map.to_mujoco(self._q0, np.zeros(self.model.nv), d.qpos, d.qvel)
         self._pushes.clear()
-        self.data.xfrc_applied[:] = 0.0
-        d = self.data
         if self.model.floating_base:
             self.settle_depth = self._settle()
         d.qacc[:] = 0.0
-        mujoco.mj_inverse(self.mjmodel, d)  # the torques that hold the start state at rest
-        lo, hi = self.mjmodel.actuator_ctrlrange.T
-        limited = self.mjmodel.actuator_ctrllimited.astype(bool)
-        hold = d.qfrc_inverse[self.state_map.joint_dofs].copy()
-        self.state_map.torques_to_ctrl(hold, d.ctrl)
-        d.ctrl[limited] = np.clip(d.ctrl[limited], lo[limited], hi[limited])
-        mujoco.mj_forward(self.mjmodel, d)
+        mujoco.mj_inverse(m, d)  # the torques that hold the start state at rest
+        self.state_map.torques_to_ctrl(d.qfrc_inverse[self.state_map.joint_dofs], d.ctrl)
+        limited = m.actuator_ctrllimited.astype(bool)
+        lo, hi = m.actuator_ctrlrange[limited].T
+        d.ctrl[limited] = np.clip(d.ctrl[limited], lo, hi)
+        mujoco.mj_forward(m, d)
         d.time = 0.0
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -269,10 +267,11 @@ class ICubSim:
             return d.qfrc_inverse[dofs].copy()
 
         x = np.zeros(3)
-        depth = 0.0  # first the height alone (robust), by bisection on the vertical force
-        lo, hi = 0.0, 1e-3
-        while residual(np.array((-hi, 0.0, 0.0)))[0] > 0.0 and hi < 0.05:
-            lo, hi = hi, 2.0 * hi
+        lo, hi = 0.0, 2e-3  # first the height alone (robust), by bisection on the force
+        if residual(np.array((-hi, 0.0, 0.0)))[0] > 0.0:  # not standing on the floor: as is
+            residual(x)
+            return 0.0
+        depth = 0.0
         for _ in range(30):
             depth = 0.5 * (lo + hi)
             lo, hi = (depth, hi) if residual(np.array((-depth, 0, 0)))[0] > 0.0 else (lo, depth)

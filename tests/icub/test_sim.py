@@ -137,3 +137,16 @@ def test_telemetry_channels_record(sim):
     data = rec.as_dict()
     assert data["force/l_sole"].shape == (3, 6) and data["com"].shape == (3, 3)
     np.testing.assert_allclose(data["com"][-1], sim.com())
+
+
+def test_a_start_in_the_air_is_kept_as_given():
+    model = load_model()
+    q0 = model.home.copy()
+    q0[2] += 0.05
+    with ICubSim(model, visual=False, q0=q0) as s:
+        assert s.settle_depth == 0.0 and s.data.ncon == 0
+        np.testing.assert_allclose(s.state()[0], q0, atol=1e-15)
+        s.step(np.zeros(model.na))
+        assert s.state()[1][2] < 0  # falling (base z velocity, base axes: yawed by pi)
+    with pytest.raises(ShapeError, match="finite"):
+        ICubSim(model, visual=False, q0=np.full(model.nq, np.nan))
