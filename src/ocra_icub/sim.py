@@ -106,6 +106,8 @@ class ICubSim:
         self._body_ids = {m.body(i).name: i for i in range(m.nbody)}
         self._sole_ids = np.array([self._body_ids[s] for s in SOLE_FRAMES])
         self._sole_roots = m.body_rootid[self._sole_ids]
+        self._tau_shape = (self.model.na,)
+        self._actuators = self.state_map.actuators  # ctrl[actuators] = tau (see StateMap)
         self._pushes: list[tuple[int, np.ndarray, float, float]] = []
         self._renderer: mujoco.Renderer | None = None
         self._viewer = None
@@ -147,14 +149,15 @@ class ICubSim:
         torque raises :class:`~ocra_utils.InvalidValueError` before anything moves.
         """
         tau = np.asarray(tau, dtype=float)
-        if tau.shape != (self.model.na,):
-            raise ShapeError(f"tau: expected shape ({self.model.na},), got {tau.shape}")
-        if not np.all(np.isfinite(tau)):
+        if tau.shape != self._tau_shape:
+            raise ShapeError(f"tau: expected shape {self._tau_shape}, got {tau.shape}")
+        if not math.isfinite(tau.sum()):  # any NaN or inf makes the sum non-finite
             raise InvalidValueError(f"tau: expected finite torques [Nm], got {tau}")
         m, d = self.mjmodel, self.data
         mujoco.mj_step1(m, d)
-        self.state_map.torques_to_ctrl(tau, d.ctrl)
-        self._apply_pushes()
+        d.ctrl[self._actuators] = tau
+        if self._pushes:
+            self._apply_pushes()
         mujoco.mj_step2(m, d)
 
     # ------------------------------------------------------------------ measurements
@@ -225,8 +228,6 @@ class ICubSim:
 
     def _apply_pushes(self) -> None:
         xfrc = self.data.xfrc_applied
-        if not self._pushes:
-            return
         xfrc[:] = 0.0
         now = self.time + 0.5 * self.dt  # the step [now, now + dt) is inside the push
         self._pushes = [p for p in self._pushes if now < p[3]]
