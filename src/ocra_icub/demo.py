@@ -2,7 +2,8 @@
 
 The standing controller (:func:`build_standing_controller`: both soles flat, 4 corners each,
 friction 0.3; CoM, chest orientation, posture, both hands) moves the CoM +-3 cm sideways at
-0.5 Hz and sends the right hand to a point 10 cm away, torques every 1 ms, for
+0.5 Hz (its amplitude ramping up over the first second, so that the reference starts at
+rest) and sends the right hand to a point 10 cm away, torques every 1 ms, for
 ``--duration`` seconds. ``--sim mujoco`` (the default) runs it against iCub simulated in
 MuJoCo (:class:`~ocra_icub.ICubSim`) and measures in MuJoCo; ``--sim integrated``
 integrates the QP's own accelerations instead, which checks the controller against itself.
@@ -23,14 +24,19 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
-from ocra_control import WholeBodyController, WocraController
+from ocra_control import IntegratedRobot, WholeBodyController, WocraController
 from ocra_optim import available_solvers
 from ocra_utils import OcraError, Recorder
 
 from .model import load_model
-from .scenarios import CONTROLLERS, MIN_NORMAL_FORCE, STANDING_LEVELS, standing_controller
+from .scenarios import (
+    CONTROLLERS,
+    MIN_NORMAL_FORCE,
+    STANDING_LEVELS,
+    standing_controller,
+    sway_reference,
+)
 
 __all__ = [
     "HAND_OFFSET",
@@ -120,10 +126,11 @@ def run_standing_demo(
     recorder: Recorder | None = None,
     check_eom_every: int = 50,
 ) -> DemoSummary:
-    """The demo with the integrated loop (the QP's own accelerations); returns its figures."""
+    """The demo against :class:`~ocra_control.IntegratedRobot` (the QP's own accelerations
+    integrated); returns its figures."""
     model = load_model()
-    q, v = model.home.copy(), np.zeros(model.nv)
-    model.update(q, v)
+    robot = IntegratedRobot(model, dt)
+    model.update(*robot.state())
     ctrl = build_standing_controller(model, controller, solver=solver,
                                      formulation=formulation, dt=dt)
     com_task = ctrl.get_task("com")
@@ -143,11 +150,9 @@ def run_standing_demo(
     eom = 0.0
     for k in range(cycles):
         t = k * dt
-        s, c = math.sin(omega * t), math.cos(omega * t)
-        com_task.set_desired(com0 + np.array((0.0, 0.03 * s, 0.0)),
-                             (0.0, 0.03 * omega * c, 0.0), (0.0, -0.03 * omega**2 * s, 0.0))
+        com_task.set_desired(*sway_reference(com0, 0.03, omega, 1.0, t))
         t0 = time.perf_counter()
-        model.update(q, v)
+        model.update(*robot.state())
         result = ctrl.compute()
         times[k] = time.perf_counter() - t0
         com_ref = com_task.desired_position
@@ -174,8 +179,8 @@ def run_standing_demo(
             if check:
                 channels["eom_residual"] = result.eom_residual
             recorder.record(t=t, **channels)
-        v = v + result.dv * dt
-        q = pin.integrate(model.model, q, v * dt)
+        robot.set_acceleration(result.dv)
+        robot.step(result.tau)
     at2 = min(cycles - 1, round(2.0 / dt))
     return DemoSummary(
         duration=cycles * dt, cycles=cycles,

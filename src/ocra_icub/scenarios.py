@@ -56,6 +56,7 @@ __all__ = [
     "bisect_push",
     "run_scenario",
     "standing_controller",
+    "sway_reference",
 ]
 
 #: The controllers by their command-line names.
@@ -241,7 +242,7 @@ def run_scenario(
     for k in range(cycles):
         t = k * dt
         if sway:
-            com_task.set_desired(*_sway(com0, sway, omega, sway_ramp, t))
+            com_task.set_desired(*sway_reference(com0, sway, omega, sway_ramp, t))
         if push is not None and abs(t - push.start) < 0.5 * dt:
             sim.push(push.body, push.force, push.duration)
         t0 = time.perf_counter()
@@ -303,9 +304,14 @@ def run_scenario(
     )
 
 
-def _sway(com0: np.ndarray, amplitude: float, omega: float, ramp: float, t: float
-          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Position, velocity, acceleration of ``y = A s(t) sin(omega t)``, s a smoothstep ramp."""
+def sway_reference(
+    com0: np.ndarray, amplitude: float, omega: float, ramp: float, t: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The sideways CoM sway at time ``t`` [s]: position [m], velocity, acceleration.
+
+    ``y = A s(t) sin(omega t)`` around ``com0`` (world y), ``s`` a smoothstep from 0 to 1
+    over the first ``ramp`` seconds (1 after), so that the reference starts at rest.
+    """
     if ramp > 0 and t < ramp:
         u = t / ramp
         s, ds, dds = 3 * u**2 - 2 * u**3, 6 * u * (1 - u) / ramp, (6 - 12 * u) / ramp**2

@@ -90,3 +90,45 @@ def test_push_bisection_meets_the_lateral_targets():
     assert survived >= 80.0
     assert clean >= 45.0
     assert np.isfinite(survived + clean)
+
+
+def test_fixed_base_arms_reach_in_mujoco():
+    """The fixed-base variant with tasksets/icub_fixed_base.xml: both hands reach their
+    targets in MuJoCo (1.5 s), torques within the limits."""
+    from pathlib import Path
+
+    from ocra_control import WocraController, add_taskset
+
+    taskset = Path(__file__).resolve().parents[2] / "tasksets" / "icub_fixed_base.xml"
+    with ICubSim(fixed_base=True, visual=False) as sim:
+        model = sim.model
+        model.update(*sim.state())
+        ctrl = WocraController(model, solver="daqp", dt=sim.dt)
+        add_taskset(ctrl, taskset)
+        hand = ctrl.get_task("r_hand")
+        start = float(np.linalg.norm(model.position("r_hand") - hand.desired_position))
+        for _ in range(1500):
+            model.update(*sim.state())
+            result = ctrl.compute()
+            assert result.ok, result.message
+            sim.step(result.tau)
+        model.update(*sim.state())
+        error = float(np.linalg.norm(sim.body_position("r_hand") - hand.desired_position))
+        assert start > 0.03 and error < 0.05 * start
+        assert np.all(np.abs(result.tau) <= model.tau_max * (1 + 1e-9))
+
+
+def test_sway_reference_starts_at_rest_and_is_consistent():
+    from ocra_icub.scenarios import sway_reference
+
+    com0 = np.array((0.0, 0.0, 0.5))
+    p, v, a = sway_reference(com0, 0.03, np.pi, 1.0, 0.0)
+    np.testing.assert_array_equal(p, com0)
+    assert np.all(v == 0) and np.all(a == 0)
+    h = 1e-6
+    for t in (0.3, 0.99, 1.5):  # velocity and acceleration are the derivatives
+        p0, v0, a0 = sway_reference(com0, 0.03, np.pi, 1.0, t)
+        p1, v1, _ = sway_reference(com0, 0.03, np.pi, 1.0, t + h)
+        np.testing.assert_allclose((p1 - p0) / h, v0, atol=1e-6)
+        np.testing.assert_allclose((v1 - v0) / h, a0, atol=1e-5)
+    assert sway_reference(com0, 0.03, np.pi, 1.0, 1.5)[0][1] == -0.03  # full amplitude
