@@ -87,6 +87,7 @@ class DemoSummary:
     cycle_median_us: float
     cycle_p95_us: float
     predicted_share: float = float("nan")  # cycles answered by the predicted active set
+    fell: bool = False
     extra: dict[str, str] = field(default_factory=dict)
 
     def table(self) -> str:
@@ -242,7 +243,7 @@ def run_mujoco_demo(
         max_eom_residual=fig.max_eom_residual,
         cycle_median_us=float(np.median(cycle) * 1e6),
         cycle_p95_us=float(np.percentile(cycle, 95) * 1e6),
-        predicted_share=_predicted_share(ctrl),
+        predicted_share=_predicted_share(ctrl), fell=fig.fell,
         extra={
             "fell": "yes" if fig.fell else "no",
             "feet roll (max)": f"{fig.foot_roll:.3f} deg",
@@ -341,7 +342,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  plot saved to {args.plot}")
     if args.render:
         print(f"  picture saved to {args.render}")
-    ok = summary.fallbacks == 0 and summary.com_rms_error < 5e-3
+    ok = summary.fallbacks == 0 and summary.com_rms_error < 5e-3 and not summary.fell
     return 0 if ok else 1
 
 
