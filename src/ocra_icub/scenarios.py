@@ -6,8 +6,8 @@ what MuJoCo says happened (not what the controller believes):
 
 * base drift: how far the base moved from its start [m];
 * CoM error: MuJoCo's centre of mass against the CoM task's reference [m];
-* foot slip and roll: the largest displacement [m] and rotation [deg] of a sole frame from
-  its start;
+* foot slip and roll: the largest displacement [m] of a sole frame's origin and the largest
+  rotation [deg] of a sole frame from its start;
 * the hand error: MuJoCo's ``r_hand`` frame against the hand target [m];
 * measured against planned sole forces: the RMS difference between each sole's force
   measured by MuJoCo and the QP's (the sum of its corner forces), over the run [N];
@@ -257,32 +257,32 @@ def run_scenario(
         n = k + 1
         if on_step is not None:
             on_step(sim)
-        # measured at the state the torques were computed from (MuJoCo's data after step1)
+        # MuJoCo's kinematics and contact forces after a step are those of the state the
+        # step started from (mj_step1), the state the torques were computed from
         com_ref = com_task.desired_position
         com_err[k] = float(np.linalg.norm(d.subtree_com[1] - com_ref))
         wrenches = sim.contact_wrenches()
         for sole in soles:
             measured = wrenches[sole][:3]
-            planned = np.sum(result.contact_forces[sole], axis=0) if sole in \
-                result.contact_forces else np.zeros(3)
+            corners = result.contact_forces.get(sole)
+            planned = np.zeros(3) if corners is None else np.sum(corners, axis=0)
             force_sq += float(np.sum((measured - planned) ** 2))
             peak = max(peak, float(np.linalg.norm(measured)))
             min_force = min(min_force, float(measured[2]))
         fallbacks += not result.ok
-        if result.ok and k % check_eom_every == 0:
+        checked = result.ok and k % check_eom_every == 0
+        if checked:
             eom = max(eom, result.eom_residual)
         ratio = max(ratio, float(np.max(np.abs(result.tau) / model.tau_max)))
         if recorder is not None:
             _record(recorder, sim, result, t, com_ref, target, wrenches,
-                    (t_model[k], t_ctrl[k], t_sim[k]),
-                    eom if result.ok and k % check_eom_every == 0 else None)
-        # after the step: where the robot went
+                    (t_model[k], t_ctrl[k], t_sim[k]), checked)
         slip = max(slip, float(np.max(np.linalg.norm(d.xpos[sole_ids] - p_soles0, axis=1))))
         for i, sid in enumerate(sole_ids):
             dR = R_soles0[i].T @ d.xmat[sid].reshape(3, 3)
             roll = max(roll, math.degrees(float(np.linalg.norm(pin.log3(dR)))))
         drift = max(drift, float(np.linalg.norm(d.xpos[1] - base0)))
-        if abs(t + dt - 2.0) < 0.5 * dt:
+        if abs(t - 2.0) < 0.5 * dt:
             hand_at_2s = float(np.linalg.norm(d.xpos[hand_id] - target))
         if d.subtree_com[1, 2] < com_z0 - FALL_HEIGHT or roll > FALL_ROLL:
             fell = True
@@ -326,7 +326,7 @@ def sway_reference(
 
 def _record(recorder: Recorder, sim: ICubSim, result, t: float, com_ref: np.ndarray,
             target: np.ndarray, wrenches: dict[str, np.ndarray],
-            times: tuple[float, float, float], eom: float | None) -> None:
+            times: tuple[float, float, float], with_eom: bool) -> None:
     model, d = sim.model, sim.data
     hand_id = sim.mjmodel.body("r_hand").id
     channels: dict[str, object] = {
@@ -338,7 +338,7 @@ def _record(recorder: Recorder, sim: ICubSim, result, t: float, com_ref: np.ndar
         "cycle_time": times[0] + times[1],
         "time/model": times[0], "time/controller": times[1], "time/sim": times[2],
     }
-    if eom is not None:
+    if with_eom:
         channels["eom_residual"] = result.eom_residual
     for sole, w in wrenches.items():
         channels[f"force/{sole}"] = w
