@@ -9,10 +9,12 @@ with
 * the contact surfaces ``l_sole``/``r_sole`` (:attr:`RobotModel.contact_surfaces`): the sole
   frames and their corner points :data:`SOLE_CORNERS` (from the URDF's foot collision boxes,
   0.16 m x 0.072 m, in the sole frames: x forward, z up);
-* sole frames on the sole's real contact plane: in the icub-models URDF the foot collision
-  box's bottom face (and the foot mesh) lies :data:`SOLE_OFFSET` = 10.5 mm below the
-  ``l_sole``/``r_sole`` frames, so :func:`load_model` moves both frames down by that much
-  along their z axis. The controller's sole frames and corners, the MuJoCo sole boxes of
+* sole frames on the sole's real contact plane: in the ``iCubGazeboV2_5`` URDF (and V2_6,
+  V2_7) the foot collision box's bottom face (and the foot mesh) lies :data:`SOLE_OFFSET` =
+  10.5 mm below the ``l_sole``/``r_sole`` frames, so :func:`load_model` moves each sole frame
+  along its z axis onto the bottom of its foot's collision box, by the distance it measures
+  in the URDF (:func:`sole_offsets`; 0 for variants whose frames are already there or whose
+  feet have no box). The controller's sole frames and corners, the MuJoCo sole boxes of
   :class:`~ocra_icub.ICubSim` and the floor are then one surface;
 * a home posture with both feet flat on the ground ``z = 0``, knees bent, the robot facing
   world +x (base yawed by pi: iCub's ``root_link`` has x backwards).
@@ -24,6 +26,7 @@ import math
 
 import numpy as np
 import pinocchio as pin
+from lxml import etree
 
 from ocra_control import RobotModel
 from ocra_control.model import pinocchio_model_from_urdf
@@ -38,6 +41,7 @@ __all__ = [
     "SOLE_OFFSET",
     "home_configuration",
     "load_model",
+    "sole_offsets",
     "urdf_path",
 ]
 
@@ -59,10 +63,44 @@ ICUB_TORQUE_LIMITS: dict[str, float] = {
 
 SOLE_FRAMES = ("l_sole", "r_sole")
 
-#: Distance [m] from the URDF's ``l_sole``/``r_sole`` frames down to the bottom face of the
-#: foot collision box (box centre 10 mm below the frame, 1 mm thick). :func:`load_model`
-#: moves the sole frames down by this much, onto the surface that touches the floor.
+#: Distance [m] from the ``iCubGazeboV2_5`` URDF's ``l_sole``/``r_sole`` frames down to the
+#: bottom face of the foot collision box (box centre 10 mm below the frame, 1 mm thick).
+#: :func:`load_model` measures it per variant (:func:`sole_offsets`) and moves the sole
+#: frames down by that much, onto the surface that touches the floor.
 SOLE_OFFSET = 0.0105
+
+
+def sole_offsets(path: str, pmodel: pin.Model) -> dict[str, float]:
+    """How far [m] below each sole frame the bottom of its foot's collision box is.
+
+    Read from the URDF at ``path``: the link the sole frame is fixed to, its ``<box>``
+    collision (centre, size, orientation), expressed in the sole frame with ``pmodel``'s
+    frame placements. 0 for a sole whose foot has no collision box.
+    """
+    urdf = etree.parse(path)
+    data = pmodel.createData()
+    pin.framesForwardKinematics(pmodel, data, pin.neutral(pmodel))
+    out = {}
+    for sole in SOLE_FRAMES:
+        joint = urdf.find(f"joint/child[@link='{sole}']/..")
+        foot = None if joint is None else joint.find("parent").get("link")
+        box = None if foot is None else urdf.find(f"link[@name='{foot}']/collision/geometry/box")
+        if box is None or not pmodel.existFrame(foot):
+            out[sole] = 0.0
+            continue
+        origin = box.getparent().getparent().find("origin")
+        xyz = np.zeros(3) if origin is None else np.array(origin.get("xyz", "0 0 0").split(),
+                                                         dtype=float)
+        rpy = np.zeros(3) if origin is None else np.array(origin.get("rpy", "0 0 0").split(),
+                                                         dtype=float)
+        size = np.array(box.get("size").split(), dtype=float)
+        foot_in_sole = data.oMf[pmodel.getFrameId(sole)].actInv(
+            data.oMf[pmodel.getFrameId(foot)])
+        center = foot_in_sole.act(xyz)
+        R = foot_in_sole.rotation @ pin.rpy.rpyToMatrix(*rpy)  # box axes in the sole frame
+        half_height = 0.5 * float(np.abs(R[2]) @ size)  # the box's extent along sole z
+        out[sole] = -(float(center[2]) - half_height)
+    return out
 
 _SOLE_LENGTH, _SOLE_WIDTH, _SOLE_CENTER_X, _SOLE_CENTER_Y = 0.16, 0.072, 0.0265, 0.005
 
@@ -134,9 +172,10 @@ def load_model(
     pmodel.name = variant
     limits = {k: v for k, v in ICUB_TORQUE_LIMITS.items() if pmodel.existJointName(k)}
     limits.update(torque_limits or {})
-    for sole in SOLE_FRAMES:  # onto the contact plane (see SOLE_OFFSET)
+    offsets = sole_offsets(path, pmodel)
+    for sole, offset in offsets.items():  # onto the contact plane (see SOLE_OFFSET)
         frame = pmodel.frames[pmodel.getFrameId(sole)]
-        frame.placement = frame.placement * pin.SE3(np.eye(3), np.array((0, 0, -SOLE_OFFSET)))
+        frame.placement = frame.placement * pin.SE3(np.eye(3), np.array((0.0, 0.0, -offset)))
     model = RobotModel(
         pmodel, name=variant, torque_limits=limits,
         home=home_configuration(pmodel, floating_base),
@@ -144,4 +183,6 @@ def load_model(
     for sole in SOLE_FRAMES:
         model.add_contact_surface(sole, sole, SOLE_CORNERS[sole], kind="sole")
     model.urdf_path = path  # type: ignore[attr-defined]
+    #: how far each sole frame was moved down from the URDF's [m] (the scene does the same)
+    model.sole_offsets = offsets  # type: ignore[attr-defined]
     return model

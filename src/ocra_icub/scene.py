@@ -10,7 +10,8 @@
   would see it as an unmodelled torque; give non-zero values to study that mismatch);
 * collisions: only one box per sole against the floor (the URDF's mesh collisions cost
   about 0.25 ms per step and are dropped). The box's bottom face is the plane of the
-  corrected sole frame (``z = 0``, see :data:`~ocra_icub.model.SOLE_OFFSET`) and its
+  corrected sole frame (``z = 0``, moved by ``model.sole_offsets``, see
+  :data:`~ocra_icub.model.SOLE_OFFSET`) and its
   footprint is the controller's four corners, so MuJoCo's box-plane contacts sit at the
   corners. The box has zero mass and density: the sole bodies are massless in the URDF
   and in Pinocchio, and must stay so;
@@ -33,7 +34,7 @@ import numpy as np
 from ocra_control import RobotModel
 from ocra_utils import InvalidValueError, ModelError
 
-from .model import SOLE_FRAMES, SOLE_OFFSET
+from .model import SOLE_FRAMES
 
 __all__ = [
     "ARMATURE",
@@ -154,7 +155,8 @@ def build_scene(
         # the frame onto the contact plane, as load_model() does for Pinocchio
         rot = np.zeros(9)
         mujoco.mju_quat2Mat(rot, body.quat)
-        body.pos = body.pos + rot.reshape(3, 3) @ np.array((0.0, 0.0, -SOLE_OFFSET))
+        offset = getattr(model, "sole_offsets", {}).get(sole, 0.0)
+        body.pos = body.pos + rot.reshape(3, 3) @ np.array((0.0, 0.0, -offset))
         corners = model.contact_surfaces[sole].corners
         lo, hi = corners.min(axis=0), corners.max(axis=0)
         half = 0.5 * (hi - lo)

@@ -37,15 +37,22 @@ def test_sole_corners_lie_on_the_ground_at_home():
     assert model.position("l_sole")[1] > 0 > model.position("r_sole")[1]
 
 
-def test_sole_frames_lie_on_the_bottom_of_the_urdf_foot_boxes():
-    """The corrected sole frames (SOLE_OFFSET below the URDF's) are on the collision boxes'
-    bottom faces, and the corners are those boxes' footprints."""
+@pytest.mark.parametrize("variant, offset", [
+    ("iCubGazeboV2_5", 0.0105), ("iCubGazeboV2_7", 0.0105), ("iCubGazeboV2_5_KIT_007", 0.0),
+])
+def test_sole_frames_lie_on_the_bottom_of_the_urdf_foot_boxes(variant, offset):
+    """The corrected sole frames (moved by the offset measured in each URDF: 10.5 mm for the
+    Gazebo V2 models, 0 where the URDF is consistent) are on the collision boxes' bottom
+    faces, and the corners are those boxes' footprints."""
     import pinocchio as pin
     from lxml import etree
 
     from ocra_icub import SOLE_OFFSET
 
-    model = load_model()
+    model = load_model(variant)
+    assert model.sole_offsets == pytest.approx({"l_sole": offset, "r_sole": offset}, abs=1e-6)
+    if variant.endswith("KIT_007"):
+        return  # its feet are tilted in the URDF (the box compensates): offset only
     urdf = etree.parse(model.urdf_path)
     data = model.model.createData()
     pin.framesForwardKinematics(model.model, data, model.home)
@@ -62,7 +69,7 @@ def test_sole_frames_lie_on_the_bottom_of_the_urdf_foot_boxes():
         np.testing.assert_allclose(corners.max(axis=0)[:2] - corners.min(axis=0)[:2], size[:2])
         np.testing.assert_allclose(0.5 * (corners.max(axis=0) + corners.min(axis=0))[:2], c[:2],
                                    atol=1e-12)
-    assert abs(SOLE_OFFSET - 0.0105) < 1e-15
+    assert abs(SOLE_OFFSET - 0.0105) < 1e-15  # the documented value, for iCubGazeboV2_5
 
 
 def test_contact_surfaces_are_part_of_the_model():
