@@ -150,3 +150,18 @@ def test_a_start_in_the_air_is_kept_as_given():
         assert s.state()[1][2] < 0  # falling (base z velocity, base axes: yawed by pi)
     with pytest.raises(ShapeError, match="finite"):
         ICubSim(model, visual=False, q0=np.full(model.nq, np.nan))
+
+
+def test_the_simulation_page_example_runs(capsys):
+    """docs/simulation.md's first example: 1 s of standing, the left sole's wrench."""
+    import re
+    from pathlib import Path
+
+    page = Path(__file__).resolve().parents[2] / "docs" / "simulation.md"
+    code = re.findall(r"```python\n(.*?)```", page.read_text(), flags=re.S)[0]
+    code = code.replace("ICubSim()", "ICubSim(visual=False)")
+    namespace: dict[str, object] = {}
+    exec(compile(code, "simulation.md", "exec"), namespace)
+    wrench = np.array(capsys.readouterr().out.strip("[] \n").split(), dtype=float)
+    weight = namespace["sim"].mjmodel.body_mass.sum() * G
+    assert wrench.shape == (6,) and 0.3 * weight < wrench[2] < 0.7 * weight
