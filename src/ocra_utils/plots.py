@@ -179,7 +179,7 @@ def plot_run(
         top = np.argsort(np.nan_to_num(rows).max(axis=0))[::-1][:_TOP_TORQUES]
         lines = [(joint(j), rows[:, j], "-") for j in top]
         if ratio:
-            lines.insert(0, ("largest of all joints", rows.max(axis=1), "k-"))
+            lines.insert(0, ("largest of all joints", rows.max(axis=1), "envelope"))
             panels.append(("|τ| / τ_max", lines, False, 1.0))
         else:
             panels.append(("|τ| [N·m]", lines, False, None))
@@ -226,7 +226,10 @@ def plot_run(
         for label, values, style in lines:
             if log:
                 values = np.where(values > 0, values, np.nan)
-            ax.plot(x, values, style, linewidth=1.0, markersize=2, label=label)
+            if style == "envelope":  # a wide grey band under the lines it bounds
+                ax.plot(x, values, color="0.6", linewidth=4.0, alpha=0.6, label=label)
+            else:
+                ax.plot(x, values, style, linewidth=1.0, markersize=2, label=label)
         if hline is not None:
             ax.axhline(hline, color="tab:red", linestyle=":", linewidth=1.2,
                        label="1 ms budget" if log else "limit")
