@@ -30,6 +30,7 @@ import re
 
 import mujoco
 import numpy as np
+import pinocchio as pin
 
 from ocra_control import RobotModel
 from ocra_utils import InvalidValueError, ModelError
@@ -175,8 +176,14 @@ def build_scene(
                      rgb1=(0.82, 0.84, 0.86), rgb2=(0.70, 0.72, 0.75))
     spec.add_material(name="floor", texrepeat=(8, 8),
                       textures=["", "grid"] + [""] * 8)
+    floor_z = 0.0
+    if not model.floating_base:  # a visual floor under the welded robot's soles, no contact
+        data = model.model.createData()
+        pin.framesForwardKinematics(model.model, data, model.home)
+        floor_z = min(float(data.oMf[model.frame_id(s)].translation[2]) for s in SOLE_FRAMES)
     spec.worldbody.add_geom(
         name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=(0.0, 0.0, 0.05),
+        pos=(0.0, 0.0, floor_z),
         contype=0, conaffinity=1 if model.floating_base else 0, material="floor",
         friction=(friction, 0.005, 0.0001), solref=solref,
     )
