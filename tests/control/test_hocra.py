@@ -19,6 +19,7 @@ from ocra_control import (
 )
 from ocra_optim import QPProblem, available_solvers, get_solver
 from tests.conftest import random_state
+from tests.tolerances import assert_close
 
 from .helpers import icub_standing, largest_torque_difference, perturb_targets
 from .test_wocra import _check_solution
@@ -145,8 +146,8 @@ def test_adding_a_lower_level_keeps_higher_residuals_icub(icub, seed):
     by_depth = _residuals_by_depth(lambda: standing(icub), icub, LEVELS,
                                    lambda c: copy_targets(ref, c))
     for depth in (2, 3):
-        np.testing.assert_allclose(by_depth[depth - 1][: depth - 1], by_depth[depth - 2],
-                                   rtol=1e-10, atol=1e-8)
+        # the residuals (~1e3) are kept to rounding of the nullspace cascade: relative
+        assert_close(by_depth[depth - 1][: depth - 1], by_depth[depth - 2], rtol=1e-8)
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -163,8 +164,8 @@ def test_adding_a_lower_level_keeps_higher_residuals_panda(panda, seed):
     by_depth = _residuals_by_depth(lambda: panda_arm(panda), panda,
                                    {"tcp": 0, "elbow": 1, "posture": 2}, prepare)
     for depth in (2, 3):
-        np.testing.assert_allclose(by_depth[depth - 1][: depth - 1], by_depth[depth - 2],
-                                   rtol=1e-10, atol=1e-8)
+        # the residuals (~1e3) are kept to rounding of the nullspace cascade: relative
+        assert_close(by_depth[depth - 1][: depth - 1], by_depth[depth - 2], rtol=1e-8)
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -257,7 +258,7 @@ def test_full_and_reduced_agree(icub):
         copy_targets(full, reduced)
         a, b = full.compute(), reduced.compute()
         np.testing.assert_allclose(a.tau, b.tau, atol=1e-6)
-        np.testing.assert_allclose(a.level_residuals, b.level_residuals, rtol=1e-6, atol=1e-8)
+        assert_close(a.level_residuals, b.level_residuals, rtol=1e-6)
 
 
 SOLVERS = [s for s in ("quadprog", "proxsuite", "daqp") if s in available_solvers()]

@@ -12,6 +12,7 @@ import pytest
 from ocra_control import HocraController, HybridController, WocraController
 from ocra_utils import InvalidValueError
 from tests.conftest import random_state
+from tests.tolerances import assert_close
 
 from .helpers import icub_standing, largest_torque_difference, perturb_targets
 from .test_hocra import LEVELS, copy_targets, panda_arm, panda_targets, standing
@@ -41,7 +42,7 @@ def test_all_zero_equals_wocra_and_binary_equals_hocra(icub, formulation):
         assert w.ok and h.ok and b.ok and z.ok
         np.testing.assert_allclose(z.tau, w.tau, atol=1e-6)
         np.testing.assert_allclose(b.tau, h.tau, atol=1e-6)
-        np.testing.assert_allclose(b.level_residuals, h.level_residuals, rtol=1e-9, atol=1e-9)
+        assert_close(b.level_residuals, h.level_residuals, rtol=1e-9)
         assert len(zero.last_solution.stages) == 1
         assert len(binary.last_solution.stages) == 3  # one per level
 

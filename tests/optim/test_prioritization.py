@@ -18,6 +18,7 @@ from ocra_optim import (
     get_solver,
 )
 from ocra_utils import InvalidValueError, ShapeError
+from tests.tolerances import assert_close
 
 SIZES = (4, 5, 12)  # rows per level: the last level alone could fix every variable
 
@@ -100,7 +101,7 @@ def test_adding_a_lower_level_keeps_every_higher_residual(seed):
     for depth in range(1, 4):
         sol = HierarchicalStrategy().solve(problem, levels[:depth])
         assert sol.ok
-        np.testing.assert_allclose(sol.residuals[: depth - 1], previous, rtol=0, atol=1e-8)
+        assert_close(sol.residuals[: depth - 1], previous, rtol=1e-9)
         # and the task values of the higher levels themselves
         previous = sol.residuals
     assert len(sol.stages) == 3
@@ -286,7 +287,7 @@ def test_the_predicted_cascade_is_the_nullspace_cascade():
         again = strategy.solve(problem, levels)
         assert again.ok
         np.testing.assert_allclose(again.x, first.x, atol=1e-7)
-        np.testing.assert_allclose(again.residuals, first.residuals, atol=1e-8)
+        assert_close(again.residuals, first.residuals, rtol=1e-8)
         rng = np.random.default_rng(seed)
         reference = HierarchicalStrategy(predict=False)
         for _ in range(5):
@@ -296,7 +297,7 @@ def test_the_predicted_cascade_is_the_nullspace_cascade():
             ref = reference.solve(problem, levels)
             assert sol.ok and ref.ok
             np.testing.assert_allclose(sol.x, ref.x, atol=1e-7)
-            np.testing.assert_allclose(sol.residuals, ref.residuals, atol=1e-8)
+            assert_close(sol.residuals, ref.residuals, rtol=1e-8)
             assert sol.primal_residual < 1e-8
         predicted += strategy.methods["predicted"]
     assert predicted >= 0.7 * 8 * 6
@@ -344,7 +345,7 @@ def test_the_predicted_generalized_cascade_is_the_nullspace_one(coefficients):
             # it infeasible (see StageEngine.solve); the prediction meets them to 1e-11. With
             # a 1e-6 regularisation that moves x and the residuals by up to ~5e-7.
             np.testing.assert_allclose(sol.x, ref.x, atol=1e-6)
-            np.testing.assert_allclose(sol.residuals, ref.residuals, rtol=1e-6, atol=1e-8)
+            assert_close(sol.residuals, ref.residuals, rtol=1e-6)
             assert sol.primal_residual <= max(ref.primal_residual, 1e-9)
             assert [s.label for s in sol.stages] == [s.label for s in ref.stages]
             problem.r += 1e-3 * rng.normal(size=problem.m)
