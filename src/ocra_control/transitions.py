@@ -181,6 +181,8 @@ class TransitionManager:
 
     def __init__(self) -> None:
         self._running: dict[Hashable, Transition] = {}
+        #: why transitions were dropped during the last :meth:`advance` (cleared by each)
+        self.errors: list[str] = []
 
     def start(self, key: Hashable, transition: Transition) -> None:
         """Run ``transition`` under ``key``, replacing the one running there (left as is)."""
@@ -192,11 +194,17 @@ class TransitionManager:
 
     def advance(self, dt: float) -> None:
         """Advance every transition by ``dt`` seconds, in the order they were started."""
+        self.errors.clear()
         for key in list(self._running):
             transition = self._running.get(key)
             if transition is None:
                 continue
-            if transition.advance(dt) and self._running.get(key) is transition:
+            try:
+                done = transition.advance(dt)
+            except Exception as exc:  # a step that no longer applies must not stop the loop
+                done = True
+                self.errors.append(f"transition {key!r} dropped: {type(exc).__name__}: {exc}")
+            if done and self._running.get(key) is transition:
                 del self._running[key]
 
     def clear(self) -> None:
@@ -235,6 +243,9 @@ class TransitionsMixin:
     def _before_cycle(self) -> None:
         super()._before_cycle()  # type: ignore[misc]
         self.transitions.advance(self.dt)
+
+    def _cycle_notes(self) -> list[str]:
+        return super()._cycle_notes() + self.transitions.errors  # type: ignore[misc]
 
     def in_transition(self, name: str | None = None) -> bool:
         """Whether any transition runs (or one that concerns the task ``name``)."""

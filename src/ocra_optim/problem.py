@@ -12,6 +12,7 @@ controllers fill them in place every cycle); solvers only read them.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -120,6 +121,44 @@ class QPProblem:
         if self.ub is not None:
             worst = _worse(worst, _amax(x - self.ub))
         return worst
+
+
+    def relative_violation(self, x: np.ndarray) -> float:
+        """Largest violation of any constraint at ``x``, relative to the row's magnitudes.
+
+        Row by row, the violation is divided by ``1 + |b_i| + sum_j |a_ij x_j|`` (for
+        ``l <= C x <= u``: ``1 + sum_j |c_ij x_j|``; for a bound: ``1 + |x_i|``), the size of
+        the terms whose rounding the row carries: a row of forces of 300 N met to 1e-12 N
+        reads 3e-15, as does a row of 0.1 rad/s^2 met to 1e-16. ``inf`` when ``x`` or the
+        data hold NaN or inf where it matters (a non-finite answer never passes).
+        This is the quantity the controllers compare with their hard-constraint tolerance
+        (``docs/conventions.md``).
+        """
+        worst = 0.0
+        ax = np.abs(x)
+        if self.A.shape[0]:
+            r = self.A.dot(x)
+            r -= self.b
+            scale = np.abs(self.A).dot(ax)
+            scale += np.abs(self.b)
+            scale += 1.0
+            np.abs(r, out=r)
+            r /= scale
+            worst = _worse(worst, _amax(r))
+        if self.C.shape[0]:
+            cx = self.C.dot(x)
+            scale = np.abs(self.C).dot(ax)
+            scale += 1.0
+            over = np.maximum(self.l - cx, cx - self.u)
+            over /= scale
+            worst = _worse(worst, _amax(over))
+        if self.lb is not None or self.ub is not None:
+            scale = ax + 1.0
+            if self.lb is not None:
+                worst = _worse(worst, _amax((self.lb - x) / scale))
+            if self.ub is not None:
+                worst = _worse(worst, _amax((x - self.ub) / scale))
+        return worst if worst == worst else math.inf
 
 
 def _amax(a: np.ndarray) -> float:

@@ -63,3 +63,52 @@ def largest_torque_difference(model, fast, slow, cycles: int, dt: float = 1e-3) 
         v = v + b.dv * dt
         q = pin.integrate(model.model, q, v * dt)
     return worst
+
+
+def hard_violations(result, ctrl) -> dict[str, float]:
+    """Every hard constraint of ``ctrl``'s last cycle at ``result``, computed here from the
+    result's ``tau``, ``dv`` and forces (not from the QP the library checked), each relative
+    to the magnitudes of its terms as in docs/conventions.md.
+
+    Keys: ``eom`` (the result's relative EoM residual), ``no_motion`` (hard contacts'
+    accelerations), ``friction`` (the cone and the normal-force bound), ``torque`` and
+    ``joint_accel`` (the joint-limit acceleration bounds).
+    """
+    model = ctrl.model
+    out = {"eom": result.eom_residual}
+    hard = ctrl._hard
+    if hard.size:
+        acc = hard.A @ result.dv - hard.r
+        scale = 1.0 + np.abs(hard.A) @ np.abs(result.dv) + np.abs(hard.r)
+        out["no_motion"] = float(np.max(np.abs(acc) / scale))
+    worst = 0.0
+    for contact in ctrl.contacts():
+        if not contact.active:
+            continue
+        f = result.contact_forces[contact.name]
+        n = contact.normal()
+        fn = f @ n
+        ft = np.linalg.norm(f - np.outer(fn, n), axis=1)
+        scale = 1.0 + np.abs(f).sum(axis=1)
+        worst = max(worst, float(np.max((ft - contact.mu * fn) / scale)),
+                    float(np.max((contact.min_normal_force - fn) / scale)))
+    out["friction"] = worst
+    out["torque"] = float(np.max((np.abs(result.tau) - model.tau_max) / (1.0 + model.tau_max)))
+    bounds = ctrl._joint_bounds()
+    if bounds is not None:
+        dv = result.dv[model.base_dofs:]
+        scale = 1.0 + np.abs(dv)
+        out["joint_accel"] = float(max(np.max((bounds[0] - dv) / scale),
+                                       np.max((dv - bounds[1]) / scale)))
+    return out
+
+
+def assert_hard_constraints(result, ctrl, tol: float | None = None) -> None:
+    """An OK result meets every hard constraint to the controller's tolerance (the linear
+    friction pyramid lies inside the cone, so the cone check is conservative)."""
+    if not result.ok:
+        return
+    tol = ctrl.hard_tolerance if tol is None else tol
+    found = hard_violations(result, ctrl)
+    bad = {k: v for k, v in found.items() if not v <= tol}
+    assert not bad, f"OK result breaks hard constraints (relative, tol {tol:g}): {bad}"

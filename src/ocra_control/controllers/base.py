@@ -64,6 +64,22 @@ __all__ = ["WholeBodyController"]
 _DEFAULT_REG = {"dv": 1e-6, "tau": 1e-6, "f": 1e-5}
 
 
+#: The default hard-constraint tolerance (relative, see ``docs/conventions.md``).
+HARD_TOLERANCE = 1e-5
+
+
+def _number(value: Any, name: str) -> float:
+    if isinstance(value, bool):
+        raise InvalidValueError(f"{name}: expected a number, got {value!r}")
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise InvalidValueError(f"{name}: expected a number, got {value!r}") from None
+    if not math.isfinite(out):
+        raise InvalidValueError(f"{name}: expected a finite number, got {value!r}")
+    return out
+
+
 def _get_solver(name: str, options: Mapping[str, Any] | None, screen: bool = True,
                 predict: bool = True) -> Any:
     """A solver for the control loop.
@@ -118,6 +134,8 @@ class WholeBodyController(abc.ABC):
         solver_options: Mapping[str, Any] | None = None,
         screen_inequalities: bool = True,
         predict_active_set: bool = True,
+        hard_tolerance: float = HARD_TOLERANCE,
+        cycle_budget: float | None = None,
     ) -> None:
         if not isinstance(model, RobotModel):
             raise ModelError(f"expected a RobotModel, got {type(model).__name__}")
@@ -138,6 +156,8 @@ class WholeBodyController(abc.ABC):
             if not (math.isfinite(value) and value >= 0):
                 raise InvalidValueError(f"regularization[{key!r}]: expected >= 0, got {value}")
             self.regularization[key] = float(value)
+        self.hard_tolerance = hard_tolerance
+        self.cycle_budget = cycle_budget
         self._solver_options = dict(solver_options or {})
         self.screen_inequalities = bool(screen_inequalities)
         self.predict_active_set = bool(predict_active_set)
@@ -150,7 +170,42 @@ class WholeBodyController(abc.ABC):
         self._last_tau: np.ndarray | None = None
         self.last_result: ControllerResult | None = None
         self._reg_key: tuple[float, float, int, int] | None = None
+        self._rescuer: Any = None
+        self._accept_key: Any = None
+        self._accept = np.zeros(0)
         self.model.need_minv = self._formulation.needs_minv
+
+    @property
+    def hard_tolerance(self) -> float:
+        """The largest relative hard-constraint violation a result may carry and be OK
+        (see :meth:`ocra_optim.QPProblem.relative_violation`, ``docs/conventions.md``)."""
+        return self._hard_tol
+
+    @hard_tolerance.setter
+    def hard_tolerance(self, value: float) -> None:
+        tol = _number(value, "hard_tolerance")
+        if not (0.0 < tol < 1.0):
+            raise InvalidValueError(f"hard_tolerance: expected a number in (0, 1), got {value!r}")
+        self._hard_tol = tol
+        self._accept_key = None
+
+    @property
+    def cycle_budget(self) -> float | None:
+        """Seconds a cycle may spend before no further method is tried (``None``: no
+        bound). When the first answer of a cycle is rejected and the budget is spent, the
+        cycle returns the flagged fallback instead of retrying; each backend call is bounded
+        by its own iteration limit (``docs/robustness.md``)."""
+        return self._budget
+
+    @cycle_budget.setter
+    def cycle_budget(self, value: float | None) -> None:
+        if value is None:
+            self._budget = None
+            return
+        budget = _number(value, "cycle_budget")
+        if not budget > 0.0:
+            raise InvalidValueError(f"cycle_budget: expected seconds > 0 or None, got {value!r}")
+        self._budget = budget
 
     # ================================================================== configuration
     @property
@@ -177,6 +232,10 @@ class WholeBodyController(abc.ABC):
 
     def _before_cycle(self) -> None:  # noqa: B027 - an optional hook
         """Hook run at the start of every :meth:`compute` (transitions advance here)."""
+
+    def _cycle_notes(self) -> list[str]:
+        """What the hooks of this cycle have to report (dropped transitions)."""
+        return []
 
     # ================================================================== tasks
     def add_task(self, task: Task) -> Task:
@@ -290,6 +349,11 @@ class WholeBodyController(abc.ABC):
         model = self.model
         active = [t for t in self._tasks.values() if t.active]
         self._contacts = [t for t in active if isinstance(t, Contact)]
+        live = {c.name for c in self._contacts}
+        # a force task on a contact that is inactive (deactivated, released) has no forces
+        # to servo: it waits, inactive in effect, until its contact is active again
+        active = [t for t in active
+                  if not (isinstance(t, ContactForceTask) and t.contact.name not in live)]
         self._n_contacts_total = len(self.contacts())
         nf = sum(c.n_forces for c in self._contacts)
         nfr = sum(c.n_friction_rows for c in self._contacts)
@@ -416,22 +480,40 @@ class WholeBodyController(abc.ABC):
 
     # ================================================================== the cycle
     def compute(self) -> ControllerResult:
-        """One control cycle at the model's current state (call ``model.update`` first)."""
+        """One control cycle at the model's current state (call ``model.update`` first).
+
+        Never raises once the model is updated: anything that goes wrong inside the cycle
+        (a backend fault, a task that cannot be updated, a transition step that no longer
+        applies) gives the flagged fallback with the reason in ``result.message``. A
+        solution is accepted only if it meets every hard constraint of the cycle's problem
+        to :attr:`hard_tolerance` (relative), whatever the backend claims; otherwise the
+        next method is tried (:meth:`_rescue`, a cold dense active-set solve) while the
+        :attr:`cycle_budget` allows, and only then the fallback.
+        """
         t_start = time.perf_counter()
         model = self.model
         if not model.updated:
             raise ModelError("call model.update(q, v) before controller.compute()")
-        self._before_cycle()
-        if self._dirty:
-            self._rebuild()
-        for t in self._updated_tasks:
-            t.update()
-        self.maps.update(model, self._Jc)
-        t_tasks = time.perf_counter()
+        t_tasks = t_start
+        notes: list[str] = []
+        x: np.ndarray | None = None
+        info: dict[str, Any] = {}
         try:
+            self._before_cycle()
+            notes.extend(self._cycle_notes())
+            if self._dirty:
+                self._rebuild()
+            for t in self._updated_tasks:
+                t.update()
+            self.maps.update(model, self._Jc)
+            t_tasks = time.perf_counter()
             x, info = self._solve()
-        except Exception as exc:  # a solver/backend fault must not stop the control loop
-            x, info = None, {"message": f"{type(exc).__name__}: {exc}"}
+            x = self._accepted(x, info, t_start, notes)
+        except Exception as exc:  # nothing inside a cycle may stop the control loop
+            self._dirty = True  # lay out again next cycle
+            x = None
+            info.setdefault("message", "")
+            info["message"] = f"{type(exc).__name__}: {exc}"
         t_end = time.perf_counter()
         timings = {
             "model": model.update_time,
@@ -442,11 +524,13 @@ class WholeBodyController(abc.ABC):
         extra = info.get("timings")
         if extra:
             timings.update(extra)
-        # x.dot(x) is finite for a finite x (short of overflow, which the exact test settles)
-        if x is None or (not math.isfinite(x.dot(x)) and not np.isfinite(x).all()):
-            result = self._fallback(str(info.get("message", "QP failed")))
+        if x is None:
+            message = str(info.get("message", "") or "QP failed")
+            result = self._fallback("; ".join([message, *notes]))
         else:
             result = self._result_from(x, info)
+            if notes and result.ok:
+                result.message = "; ".join(filter(None, [result.message, *notes]))
         now = time.perf_counter()
         timings["total"] = now - t_start
         if "extract" not in timings:
@@ -454,6 +538,65 @@ class WholeBodyController(abc.ABC):
         result.timings = timings
         self.last_result = result
         return result
+
+    def _accepted(self, x: np.ndarray | None, info: dict[str, Any], t_start: float,
+                  notes: list[str]) -> np.ndarray | None:
+        """``x`` if it meets the hard constraints, else the next method's answer, or None.
+
+        ``info["hard"]`` is the QP whose constraints are the cycle's hard constraints;
+        ``info["violation"]`` is set to the accepted relative violation.
+        """
+        hard = info.get("hard")
+        if x is not None and hard is not None:
+            violation = hard.relative_violation(x)
+            if violation <= self._hard_tol:
+                info["violation"] = violation
+                return x
+            why = (f"{self.solver_name}: the answer breaks a hard constraint by "
+                   f"{violation:.3g} (relative; tolerance {self._hard_tol:g})")
+        elif x is None:
+            why = str(info.get("message", "") or "QP failed")
+        else:
+            return None
+        self._reset_solvers()  # no warm start or prediction from a rejected answer
+        if self._budget is not None and time.perf_counter() - t_start > self._budget:
+            info["message"] = f"{why}; cycle budget {self._budget:g} s spent, no retry"
+            return None
+        t0 = time.perf_counter()
+        x2, info2 = self._rescue(info)
+        info["solve"] = info.get("solve", 0.0) + time.perf_counter() - t0
+        if x2 is not None:
+            hard = info2.get("hard", hard)
+            violation = hard.relative_violation(x2) if hard is not None else math.inf
+            if violation <= self._hard_tol:
+                info.update({k: v for k, v in info2.items() if k not in ("solve", "assembly",
+                                                                         "timings")})
+                info["violation"] = violation
+                notes.append(f"{why}; answered by the {info2.get('method', 'rescue')} solve")
+                return x2
+            info["message"] = (f"{why}; the {info2.get('method', 'rescue')} solve breaks "
+                               f"it by {violation:.3g} too")
+            return None
+        info["message"] = f"{why}; {info2.get('message', 'the rescue solve failed')}"
+        return None
+
+    def _rescue(self, info: dict[str, Any]) -> tuple[np.ndarray | None, dict[str, Any]]:
+        """The next method after a rejected or failed answer: the cycle's QP solved cold by
+        a dense active-set backend (quadprog) on every row, without prediction or screening.
+        """
+        problem = info.get("hard")
+        if problem is None:
+            return None, {"message": "no problem to retry"}
+        if self._rescuer is None:
+            from ocra_optim import get_solver
+
+            self._rescuer = get_solver("quadprog", warm_start=False)
+        sol = self._rescuer.solve(problem)
+        out: dict[str, Any] = {"method": "quadprog (cold, every row)", "hard": problem,
+                               "iterations": sol.iterations,
+                               "primal_residual": sol.primal_residual,
+                               "message": sol.message or sol.status.value}
+        return (sol.x if sol.ok else None), out
 
     @abc.abstractmethod
     def _solve(self) -> tuple[np.ndarray | None, dict[str, Any]]:
@@ -464,10 +607,14 @@ class WholeBodyController(abc.ABC):
         model = self.model
         dv, tau, f = self.maps.split(x)
         if self.torque_limits.enabled:
-            _, tau_max, accept = model.torque_bounds()
+            bounds = model.torque_bounds()
+            tau_max = bounds[1]
+            if self._accept_key is not bounds:  # within the hard tolerance: clipped
+                self._accept_key = bounds
+                self._accept = tau_max + self._hard_tol * (1.0 + tau_max)
             clipped = np.empty(tau.shape[0])
-            over = clip_torques(tau, tau_max, accept, clipped)
-            if over > -math.inf:  # clipped by more than rounding
+            over = clip_torques(tau, tau_max, self._accept, clipped)
+            if over > -math.inf:  # clipped by more than the tolerance
                 return self._fallback(f"QP torques exceed the limits by up to {over:.3g} Nm")
             tau = clipped
         else:
@@ -494,6 +641,7 @@ class WholeBodyController(abc.ABC):
             status=ControllerStatus.OK,
             iterations=int(info.get("iterations", -1)),
             primal_residual=float(info.get("primal_residual", float("nan"))),
+            constraint_violation=float(info.get("violation", float("nan"))),
             level_residuals=list(info.get("level_residuals", ())),
             eom_terms=(model.M.copy(), model.h.copy(), self._Jc.copy(), f_eom, model.base_dofs),
         )

@@ -88,6 +88,7 @@ class CascadeController(TransitionsMixin, WholeBodyController):
         self._fast_path = bool(fast_path)
         self._working_set = bool(working_set)
         self._strategies: list[PrioritizationStrategy] = []
+        self._rescue_strategies: list[PrioritizationStrategy] = []
         self._strategy_for_slot(0)  # validates the options now
         self._blend_old: list[tuple[Hashable, float]] = []
         self._blend_lambda = 1.0
@@ -95,8 +96,9 @@ class CascadeController(TransitionsMixin, WholeBodyController):
 
     # ================================================================== strategies
     @abc.abstractmethod
-    def _new_strategy(self, **options: Any) -> PrioritizationStrategy:
-        """A strategy configured with the controller's options."""
+    def _new_strategy(self, solver: str, predict: bool, **options: Any
+                      ) -> PrioritizationStrategy:
+        """A strategy on backend ``solver``, configured with the controller's options."""
 
     def _strategy_options(self) -> dict[str, Any]:
         opts = {"check_inputs": False}
@@ -108,7 +110,8 @@ class CascadeController(TransitionsMixin, WholeBodyController):
 
     def _strategy_for_slot(self, slot: int) -> PrioritizationStrategy:
         while len(self._strategies) <= slot:
-            self._strategies.append(self._new_strategy(**self._strategy_options()))
+            self._strategies.append(self._new_strategy(
+                self.solver_name, self.predict_active_set, **self._strategy_options()))
         return self._strategies[slot]
 
     @property
@@ -143,6 +146,7 @@ class CascadeController(TransitionsMixin, WholeBodyController):
 
     def _solvers_changed(self) -> None:
         self._strategies.clear()
+        self._rescue_strategies.clear()
         self._strategy_for_slot(0)
 
     def _reset_solvers(self) -> None:
@@ -204,9 +208,11 @@ class CascadeController(TransitionsMixin, WholeBodyController):
 
     @abc.abstractmethod
     def _solve_config(
-        self, slot: int, problem: PrioritizedProblem, config: Hashable | None
+        self, strategy: PrioritizationStrategy, problem: PrioritizedProblem,
+        config: Hashable | None,
     ) -> PrioritizedSolution:
-        """Solve ``problem`` under ``config`` (None: the live configuration)."""
+        """Solve ``problem`` under ``config`` (None: the live configuration) with
+        ``strategy``."""
 
     @abc.abstractmethod
     def _stage_timing_key(self, label: str) -> str:
@@ -228,6 +234,33 @@ class CascadeController(TransitionsMixin, WholeBodyController):
     def _solve(self) -> tuple[np.ndarray | None, dict[str, Any]]:
         t0 = time.perf_counter()
         problem = self._assemble()
+        self.problem = problem
+        t1 = time.perf_counter()
+        x, info = self._cascade(problem, self._strategy_for_slot)
+        info["assembly"] = t1 - t0
+        return x, info
+
+    def _rescue(self, info: dict[str, Any]) -> tuple[np.ndarray | None, dict[str, Any]]:
+        """The next method after a rejected answer: the same cascade with the dense
+        active-set backend (quadprog), cold, without prediction."""
+        problem = self.problem
+        rescue = self._rescue_strategies
+
+        def strategy(slot: int) -> PrioritizationStrategy:
+            while len(rescue) <= slot:
+                rescue.append(self._new_strategy("quadprog", False,
+                                                 **self._strategy_options()))
+            rescue[slot].reset()
+            return rescue[slot]
+
+        x, out = self._cascade(problem, strategy)
+        out["method"] = "quadprog cascade (cold)"
+        return x, out
+
+    def _cascade(
+        self, problem: PrioritizedProblem, strategy_for: Any,
+    ) -> tuple[np.ndarray | None, dict[str, Any]]:
+        """Solve every blended configuration with the strategies ``strategy_for(slot)``."""
         t1 = time.perf_counter()
         timings: dict[str, float] = {}
         x: np.ndarray | None = None
@@ -236,7 +269,7 @@ class CascadeController(TransitionsMixin, WholeBodyController):
         notes: list[str] = []
         live: PrioritizedSolution | None = None
         for slot, (config, weight) in enumerate(self._components()):
-            sol = self._solve_config(slot, problem, config)
+            sol = self._solve_config(strategy_for(slot), problem, config)
             iterations += sol.iterations
             if config is None:
                 live = sol
@@ -256,11 +289,11 @@ class CascadeController(TransitionsMixin, WholeBodyController):
         t2 = time.perf_counter()
         self.last_solution = live
         info: dict[str, Any] = {
-            "assembly": t1 - t0,
             "solve": t2 - t1,
             "iterations": iterations,
             "message": "; ".join(notes) if notes else "solved",
             "timings": timings,
+            "hard": problem.base,
         }
         if x is None or live is None or not live.ok:
             return None, info
@@ -275,7 +308,6 @@ class CascadeController(TransitionsMixin, WholeBodyController):
             info["level_residuals"] = problem.residual_norms(x, [rows for _lv, rows in
                                                                  self._level_rows])
         info["note"] = "; ".join(notes)
-        self.problem = problem
         return x, info
 
     def _result_from(self, x: np.ndarray, info: dict[str, Any]) -> ControllerResult:
@@ -335,9 +367,9 @@ class HocraController(CascadeController):
     #: the strategy's residual groups are the levels (its residuals are the levels')
     _groups_are_levels = True
 
-    def _new_strategy(self, **options: Any) -> PrioritizationStrategy:
-        return HierarchicalStrategy(self.solver_name, predict=self.predict_active_set,
-                                    **options)
+    def _new_strategy(self, solver: str, predict: bool, **options: Any
+                      ) -> PrioritizationStrategy:
+        return HierarchicalStrategy(solver, predict=predict, **options)
 
     def _priority_order(self, cost_tasks: list[Task]) -> list[Task]:
         return sorted(cost_tasks, key=lambda t: t.level)  # stable: insertion order within
@@ -349,7 +381,8 @@ class HocraController(CascadeController):
         return label
 
     def _solve_config(
-        self, slot: int, problem: PrioritizedProblem, config: Hashable | None
+        self, strategy: PrioritizationStrategy, problem: PrioritizedProblem,
+        config: Hashable | None,
     ) -> PrioritizedSolution:
         if config is None:
             levels = self._level_rows
@@ -361,7 +394,6 @@ class HocraController(CascadeController):
                             self._n_rows))
                 for lv in sorted(set(of.values()))
             ]
-        strategy = self._strategy_for_slot(slot)
         return strategy.solve(problem, [rows for _lv, rows in levels],
                               labels=[f"level{lv}" for lv, _rows in levels])
 

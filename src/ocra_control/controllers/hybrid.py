@@ -76,9 +76,9 @@ class HybridController(CascadeController):
         self._alpha_live: np.ndarray | None = None
         super().__init__(model, **kwargs)
 
-    def _new_strategy(self, **options: Any) -> PrioritizationStrategy:
-        return GeneralizedHierarchicalStrategy(self.solver_name, predict=self.predict_active_set,
-                                               **options)
+    def _new_strategy(self, solver: str, predict: bool, **options: Any
+                      ) -> PrioritizationStrategy:
+        return GeneralizedHierarchicalStrategy(solver, predict=predict, **options)
 
     # ================================================================== order, coefficients
     def _sync_order(self) -> list[str]:
@@ -153,7 +153,8 @@ class HybridController(CascadeController):
         return f"level{task.level}" if task is not None else label
 
     def _solve_config(
-        self, slot: int, problem: PrioritizedProblem, config: Hashable | None
+        self, strategy: PrioritizationStrategy, problem: PrioritizedProblem,
+        config: Hashable | None,
     ) -> PrioritizedSolution:
         if config is None:
             names = [t.name for t in self._terms]
@@ -173,7 +174,6 @@ class HybridController(CascadeController):
                 return 1.0 if li < lj else 0.0
 
             alpha = self._matrix(names, dict(overrides), default)
-        strategy = self._strategy_for_slot(slot)
         return strategy.solve(problem, [self._term_rows[n] for n in names], alpha,  # type: ignore[call-arg, attr-defined]
                               labels=names, validate=False)
 
@@ -392,9 +392,11 @@ class HybridController(CascadeController):
     def _swap(self, m: str, a: str, b: str) -> None:
         """Swap adjacent tasks ``a`` (first) and ``b``; keep the order sorted by level."""
         order = self._sync_order()
+        if a not in order or b not in order:
+            return  # removed on the way
         i = order.index(a)
-        if order[i + 1] != b:
-            return  # the tasks changed on the way; the next layout sorts it out
+        if i + 1 >= len(order) or order[i + 1] != b:
+            return  # the tasks changed on the way (another move); the next layout sorts it out
         self._overrides.pop((a, b), None)
         order[i], order[i + 1] = b, a
         self._overrides[(b, a)] = 0.0

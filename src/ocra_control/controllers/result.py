@@ -13,7 +13,8 @@ __all__ = ["ControllerResult", "ControllerStatus"]
 class ControllerStatus(enum.Enum):
     """Outcome of one controller cycle.
 
-    ``OK``: the QP was solved; ``tau`` is its torque. ``FALLBACK``: the QP failed (infeasible,
+    ``OK``: the QP was solved and its solution meets every hard constraint to the
+    controller's ``hard_tolerance``; ``tau`` is its torque. ``FALLBACK``: the QP failed (infeasible,
     numerical failure, non-finite output); ``tau`` is the safe fallback torque (see
     :meth:`~ocra_control.controllers.base.WholeBodyController.fallback_torque`), always finite
     and within the torque limits.
@@ -44,6 +45,10 @@ class ControllerResult:
         primal_residual: largest constraint violation reported for the QP solution.
         level_residuals: hierarchical controllers only: per level, the weighted task
             residual norm reached.
+        constraint_violation: the largest hard-constraint violation of the accepted
+            solution, relative to the row's magnitudes (see
+            :meth:`ocra_optim.QPProblem.relative_violation`); never above the controller's
+            ``hard_tolerance`` when OK; ``nan`` on fallback.
     """
 
     tau: np.ndarray
@@ -55,6 +60,7 @@ class ControllerResult:
     iterations: int = -1
     primal_residual: float = float("nan")
     level_residuals: list[float] = field(default_factory=list)
+    constraint_violation: float = float("nan")
     eom_terms: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int] | None = field(
         default=None, repr=False
     )

@@ -53,6 +53,7 @@ class WocraController(WholeBodyController):
             "iterations": sol.iterations,
             "primal_residual": sol.primal_residual,
             "message": sol.message or sol.status.value,
+            "hard": problem,  # the costs are there too; the check reads the constraints
         }
         if not sol.ok:
             return None, info

@@ -28,7 +28,7 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-from ocra_utils import InvalidValueError, ModelError, ShapeError, broadcast_vector
+from ocra_utils import InvalidValueError, ModelError, ShapeError, as_vector, broadcast_vector
 
 if TYPE_CHECKING:
     from ..model import RobotModel
@@ -229,13 +229,21 @@ class MotionTask(Task):
         self.e = np.zeros(self.dim)
         self.de = np.zeros(self.dim)
         if self._a_ref.shape != (self.dim,):
+            if self._a_ref.size:
+                raise ShapeError(f"task {self.name!r}: a_ref expected shape ({self.dim},), "
+                                 f"got shape {self._a_ref.shape}")
             self._a_ref = np.zeros(self.dim)
         for nm, g in (("kp", self._kp), ("kd", self._kd)):
-            if isinstance(g, np.ndarray) and g.shape != (self.dim,):
-                raise ShapeError(
-                    f"task {self.name!r}: {nm} expected a scalar or shape ({self.dim},), "
-                    f"got shape {g.shape}"
-                )
+            self._check_rows(g, nm)
+
+    def _check_rows(self, gain: float | np.ndarray, name: str) -> None:
+        """A per-row gain must have one entry per task row (known once bound)."""
+        if isinstance(gain, np.ndarray) and self.model is not None and \
+                gain.shape != (self.dim,):
+            raise ShapeError(
+                f"task {self.name!r}: {name} expected a scalar or shape ({self.dim},), "
+                f"got shape {gain.shape}"
+            )
 
     @property
     def kp(self) -> float | np.ndarray:
@@ -244,7 +252,9 @@ class MotionTask(Task):
 
     @kp.setter
     def kp(self, value: float | npt.ArrayLike) -> None:
-        self._kp = _gain(value, "kp", self.name)
+        kp = _gain(value, "kp", self.name)
+        self._check_rows(kp, "kp")
+        self._kp = kp
         if self._kd_auto:
             self._kd = self._default_kd(self._kp)
 
@@ -259,8 +269,10 @@ class MotionTask(Task):
             self._kd_auto = True
             self._kd = self._default_kd(self._kp)
         else:
+            kd = _gain(value, "kd", self.name)
+            self._check_rows(kd, "kd")
             self._kd_auto = False
-            self._kd = _gain(value, "kd", self.name)
+            self._kd = kd
 
     @abc.abstractmethod
     def _compute(self) -> None:
@@ -299,8 +311,9 @@ class MotionTask(Task):
         return self._a_ref
 
     @a_ref.setter
-    def a_ref(self, value: np.ndarray) -> None:
-        self._a_ref = np.asarray(value, dtype=float)
+    def a_ref(self, value: npt.ArrayLike) -> None:
+        n = self.dim if self.model is not None else None  # checked at bind otherwise
+        self._a_ref = as_vector(value, n, f"task {self.name!r}: a_ref").copy()
 
     @property
     def jacobian(self) -> np.ndarray:

@@ -80,7 +80,9 @@ class HierarchicalStrategy(CascadeStrategy):
         """
         started = time.perf_counter()
         levels = list(levels) if len(levels) else [slice(0, 0)]
-        names = list(labels) if labels is not None else [f"level {k}" for k in range(len(levels))]
+        names = list(labels) if labels is not None else []
+        if len(names) != len(levels):  # no labels, or none for the one empty level
+            names = [f"level {k}" for k in range(len(levels))]
         if self.predict and self.predicted.ready():
             solved = self._solve_predicted(problem, levels, names, started)
             if solved is not None:

@@ -26,7 +26,8 @@ regularises a semidefinite ``H`` itself.
 The objective of a solution is DAQP's own optimal cost (the same as ``problem.objective(x)``
 to rounding, one product fewer).
 
-Statuses: exit flags 1 (optimal) and 2 (soft optimal) give :attr:`SolveStatus.SOLVED`;
+Statuses: exit flags 1 (optimal) and 2 (soft optimal) give :attr:`SolveStatus.SOLVED`
+(any other positive flag, which DAQP documents for no outcome, is a failure);
 -1 (infeasible) :attr:`~SolveStatus.INFEASIBLE`; -4 (iteration limit) and -7 (time limit)
 :attr:`~SolveStatus.MAX_ITER`; -2 (cycling), -3 (unbounded), -5 (non-convex), -6
 (overdetermined initial active set), -8 (unsupported) and setup failures
@@ -64,7 +65,7 @@ _EXIT_NAMES = {
 
 
 def _exit_status(flag: int) -> SolveStatus:
-    if flag > 0:
+    if flag in (1, 2):
         return SolveStatus.SOLVED
     if flag == -1:
         return SolveStatus.INFEASIBLE
