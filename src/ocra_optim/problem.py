@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from ocra_utils import ShapeError
 
@@ -134,30 +135,10 @@ class QPProblem:
         This is the quantity the controllers compare with their hard-constraint tolerance
         (``docs/conventions.md``).
         """
-        worst = 0.0
-        ax = np.abs(x)
-        if self.A.shape[0]:
-            r = self.A.dot(x)
-            r -= self.b
-            scale = np.abs(self.A).dot(ax)
-            scale += np.abs(self.b)
-            scale += 1.0
-            np.abs(r, out=r)
-            r /= scale
-            worst = _worse(worst, _amax(r))
-        if self.C.shape[0]:
-            cx = self.C.dot(x)
-            scale = np.abs(self.C).dot(ax)
-            scale += 1.0
-            over = np.maximum(self.l - cx, cx - self.u)
-            over /= scale
-            worst = _worse(worst, _amax(over))
-        if self.lb is not None or self.ub is not None:
-            scale = ax + 1.0
-            if self.lb is not None:
-                worst = _worse(worst, _amax((self.lb - x) / scale))
-            if self.ub is not None:
-                worst = _worse(worst, _amax((x - self.ub) / scale))
+        none = _EMPTY
+        worst = _relative_violation(
+            self.A, self.b, self.C, self.l, self.u,
+            none if self.lb is None else self.lb, none if self.ub is None else self.ub, x)
         return worst if worst == worst else math.inf
 
 
@@ -171,3 +152,51 @@ def _worse(worst: float, value: float) -> float:
     if value != value or worst != worst:
         return float("nan")
     return value if value > worst else worst
+
+
+_EMPTY = np.zeros(0)
+
+
+@njit(cache=True, fastmath={"reassoc", "contract"})  # reductions vectorised, NaN kept
+def _relative_violation(A: np.ndarray, b: np.ndarray, C: np.ndarray, l: np.ndarray,
+                        u: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.ndarray) -> float:
+    """:meth:`QPProblem.relative_violation` in one pass over the rows (NaN propagates)."""
+    worst = 0.0
+    n = x.shape[0]
+    for i in range(A.shape[0]):
+        s = 0.0
+        mag = 1.0 + abs(b[i])
+        for j in range(n):
+            t = A[i, j] * x[j]
+            s += t
+            mag += abs(t)
+        v = abs(s - b[i]) / mag
+        if not v <= worst:
+            worst = v  # NaN sticks: nothing is > NaN ... and NaN is not <= worst
+            if v != v:
+                return v
+    for i in range(C.shape[0]):
+        s = 0.0
+        mag = 1.0
+        for j in range(n):
+            t = C[i, j] * x[j]
+            s += t
+            mag += abs(t)
+        v = max(l[i] - s, s - u[i]) / mag
+        if s != s or l[i] != l[i] or u[i] != u[i]:
+            return math.nan
+        if v > worst:
+            worst = v
+    for i in range(lb.shape[0]):
+        v = (lb[i] - x[i]) / (1.0 + abs(x[i]))
+        if not v <= worst:
+            if v != v:
+                return math.nan
+            worst = v
+    for i in range(ub.shape[0]):
+        v = (x[i] - ub[i]) / (1.0 + abs(x[i]))
+        if not v <= worst:
+            if v != v:
+                return math.nan
+            worst = v
+    return worst
