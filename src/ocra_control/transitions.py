@@ -38,6 +38,7 @@ import numpy.typing as npt
 from ocra_utils import InvalidValueError, broadcast_vector
 
 from .contacts.base import Contact
+from .tasks.base import _gain
 
 __all__ = [
     "PROFILES",
@@ -268,10 +269,8 @@ class TransitionsMixin:
             task.weight = weight
             return
         start = task.weight
-        end = broadcast_vector(np.asarray(weight, dtype=float), start.size,
+        end = broadcast_vector(_gain(weight, "weight", name), start.size,
                                f"task {name!r}: weight")
-        if np.any(~np.isfinite(end)) or np.any(end < 0):
-            raise InvalidValueError(f"task {name!r}: weight must be finite and >= 0")
 
         def apply(value: np.ndarray) -> None:
             task.weight = value

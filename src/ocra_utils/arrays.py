@@ -39,11 +39,18 @@ def as_vector(
     return arr
 
 
+def _floats(value: npt.ArrayLike, expected: str) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise ShapeError(f"{expected}, got {value!r:.80}") from None
+
+
 def broadcast_vector(
     value: npt.ArrayLike, size: int, name: str, *, nonnegative: bool = False
 ) -> np.ndarray:
     """Return a scalar or a length-``size`` vector as a length-``size`` float vector."""
-    arr = np.asarray(value, dtype=float)
+    arr = _floats(value, f"{name}: expected a number or {size} numbers")
     if arr.ndim == 0:
         arr = np.full(size, float(arr))
     arr = as_vector(arr, size, name)
@@ -54,7 +61,7 @@ def broadcast_vector(
 
 def as_matrix(value: npt.ArrayLike, shape: tuple[int | None, int | None], name: str) -> np.ndarray:
     """Return ``value`` as a 2-D float array whose shape matches ``shape`` (``None`` = any)."""
-    arr = np.asarray(value, dtype=float)
+    arr = _floats(value, f"{name}: expected a matrix of shape {shape}")
     ok = arr.ndim == 2 and all(s is None or s == a for s, a in zip(shape, arr.shape, strict=True))
     if not ok:
         raise ShapeError(f"{name}: expected shape {shape}, got shape {arr.shape}")

@@ -89,7 +89,7 @@ def hard_violations(result, ctrl) -> dict[str, float]:
         n = contact.normal()
         fn = f @ n
         ft = np.linalg.norm(f - np.outer(fn, n), axis=1)
-        scale = 1.0 + np.abs(f).sum(axis=1)
+        scale = 1.0 + (1.0 + contact.mu) * np.abs(f).sum(axis=1)  # the terms of the rows
         worst = max(worst, float(np.max((ft - contact.mu * fn) / scale)),
                     float(np.max((contact.min_normal_force - fn) / scale)))
     out["friction"] = worst

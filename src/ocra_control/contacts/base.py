@@ -96,7 +96,18 @@ class Contact(Task):
         self.force = np.zeros(0)  # last solution, (3 n,)
         self._frame = None
 
+    def _real(self, value: float, what: str) -> float:
+        if isinstance(value, bool):
+            raise InvalidValueError(f"contact {self.name!r}: {what} expected a number, got "
+                                    f"{value!r}")
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            raise InvalidValueError(f"contact {self.name!r}: {what} expected a number, got "
+                                    f"{value!r}") from None
+
     def _positive(self, value: float, what: str) -> float:
+        value = self._real(value, what)
         if not (math.isfinite(value) and value > 0):
             raise InvalidValueError(f"contact {self.name!r}: {what} must be > 0, got {value}")
         return float(value)
@@ -205,6 +216,7 @@ class Contact(Task):
 
     @min_normal_force.setter
     def min_normal_force(self, value: float) -> None:
+        value = self._real(value, "min_normal_force")
         if not (math.isfinite(value) and 0 <= value < self._f_max):
             raise InvalidValueError(
                 f"contact {self.name!r}: min_normal_force must be finite, >= 0 [N] and below "
@@ -220,6 +232,7 @@ class Contact(Task):
 
     @max_normal_force.setter
     def max_normal_force(self, value: float) -> None:
+        value = self._real(value, "max_normal_force")
         if not (value >= self._f_min):  # also rejects NaN
             raise InvalidValueError(
                 f"contact {self.name!r}: max_normal_force must be >= min_normal_force "

@@ -37,7 +37,14 @@ __all__ = ["MotionTask", "Task"]
 
 
 def _gain(value: float | npt.ArrayLike, name: str, task: str) -> float | np.ndarray:
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidValueError(f"task {task!r}: {name} expected a number or one per row, "
+                                f"got {value!r}") from None
+    if arr.ndim > 1:
+        raise InvalidValueError(f"task {task!r}: {name} expected a number or one per row, "
+                                f"got an array of shape {arr.shape}")
     if not np.all(np.isfinite(arr)) or np.any(arr < 0):
         raise InvalidValueError(f"task {task!r}: {name} must be finite and >= 0, got {value!r}")
     return float(arr) if arr.ndim == 0 else arr.copy()
