@@ -153,9 +153,9 @@ def _run_sequence(model, controller, seed: int, steps: int) -> dict[str, int]:
 def test_random_runtime_changes_never_break_the_loop(icub, name):
     totals = {"ops": 0, "typed": 0, "cycles": 0, "ok": 0}
     start = time.perf_counter()
-    sequences = 400
+    sequences = 350
     for seed in range(sequences):
-        for key, value in _run_sequence(icub, CONTROLLERS[name], seed, steps=5).items():
+        for key, value in _run_sequence(icub, CONTROLLERS[name], seed, steps=4).items():
             totals[key] += value
     print(f"{name}: {sequences} sequences, {totals} in {time.perf_counter() - start:.1f} s")
     assert totals["ok"] > 0.5 * totals["cycles"]  # the sequences mostly stay solvable

@@ -69,12 +69,9 @@ HARD_TOLERANCE = 1e-5
 
 
 def _number(value: Any, name: str) -> float:
-    if isinstance(value, bool):
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise InvalidValueError(f"{name}: expected a number, got {value!r}")
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise InvalidValueError(f"{name}: expected a number, got {value!r}") from None
+    out = float(value)
     if not math.isfinite(out):
         raise InvalidValueError(f"{name}: expected a finite number, got {value!r}")
     return out
@@ -194,7 +191,7 @@ class WholeBodyController(abc.ABC):
         """Seconds a cycle may spend before no further method is tried (``None``: no
         bound). When the first answer of a cycle is rejected and the budget is spent, the
         cycle returns the flagged fallback instead of retrying; each backend call is bounded
-        by its own iteration limit (``docs/robustness.md``)."""
+        by its own iteration limit (``docs/formulation.md``, "Time bounds")."""
         return self._budget
 
     @cycle_budget.setter

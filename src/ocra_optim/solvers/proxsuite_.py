@@ -28,9 +28,13 @@ has a norm of 1e6 or more, where an absolute 1e-9 is below the rounding floor an
 would run to ``max_iter``). Note that a dual residual ``eps`` leaves an error of about
 ``eps / lambda_min(H)`` on ``x`` along directions of low curvature: with a 1e-6
 regularisation, ProxQP's ``x`` may differ from quadprog's by 1e-4 while the objectives
-agree to 1e-11. ``max_iter`` (default here 1000, ProxQP's own 10000): on an infeasible
-problem dense ProxQP often runs to the limit instead of certifying infeasibility, at some
-0.1 ms per iteration for a whole-body QP. Any attribute of ``proxsuite.proxqp.Settings``
+agree to 1e-11. ``max_iter`` (default here 200, ProxQP's own 10000) bounds the outer
+(proximal) iterations and the backend setting ``max_iter_in`` (default here 20, ProxQP's
+own 1500) the inner ones of each: one call makes at most ``max_iter * max_iter_in``
+inner iterations (4000, some 20-80 ms for a whole-body QP, against 1.5 million and 30 s
+with ProxQP's defaults on a badly scaled iCub QP). The control loop's QPs converge in
+about 20 outer iterations; on an infeasible problem dense ProxQP often runs to the limit
+instead of certifying infeasibility. Any attribute of ``proxsuite.proxqp.Settings``
 (``verbose``, ``eps_primal_inf``, ``check_duality_gap``...) is a backend setting. ProxQP
 accepts a semidefinite ``H``. ``eps_primal_inf`` defaults here to 1e-8 (ProxQP's own 1e-4):
 ProxQP's infeasibility test is absolute, and with 1e-4 it declares small-scale feasible
@@ -69,7 +73,7 @@ _STATUS = {
 }
 _SETTING_NAMES = frozenset(k for k in dir(proxqp.Settings) if not k.startswith("_"))
 #: Backend settings that differ from ProxQP's defaults unless given (see the module doc).
-DEFAULT_SETTINGS = {"eps_primal_inf": 1e-8}
+DEFAULT_SETTINGS = {"eps_primal_inf": 1e-8, "max_iter_in": 20}
 
 
 class ProxsuiteSolver(QPSolver):
@@ -78,7 +82,7 @@ class ProxsuiteSolver(QPSolver):
     name: str = "proxsuite"
     default_eps_abs: ClassVar[float | None] = 1e-9
     default_eps_rel: ClassVar[float | None] = 1e-12
-    default_max_iter: ClassVar[int | None] = 1000
+    default_max_iter: ClassVar[int | None] = 200
     # Warm-started from a far-away solution (same dimensions, unrelated data), ProxQP with its
     # default eps_primal_inf claims primal infeasibility now and then; a cold retry settles it.
     _retry_statuses: ClassVar[frozenset[SolveStatus]] = frozenset(

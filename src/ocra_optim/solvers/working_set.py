@@ -117,6 +117,10 @@ class WorkingSetSolver:
             sol = inner.solve(p if rows.shape[0] == m else self._subproblem(p, rows))
             elapsed += sol.solve_time
             iterations += max(sol.iterations, 0)
+            if sol.status is SolveStatus.MAX_ITER:  # the backend's budget is spent: no more
+                self.rounds = rounds
+                sol.solve_time = elapsed
+                return self._finish(p, sol, "subset")
             if not sol.ok:
                 break
             check = predictor.check(p, sol.x)
