@@ -38,10 +38,11 @@ from ocra_control import (
     dump_taskset,
     load_taskset,
 )
+from ocra_control.taskset.spec import LimitsSpec
 from ocra_utils import OcraError, TaskSetError
 from ocra_utils.xml import read_xml
 
-__all__ = ["load_robot", "main", "spec_table"]
+__all__ = ["limits_line", "load_robot", "main", "spec_table"]
 
 ROBOTS = ("icub", "icub-fixed", "panda")
 
@@ -59,9 +60,37 @@ def load_robot(robot: str, *, variant: str | None = None, fixed_base: bool = Fal
         return load_panda()
     if robot.endswith(".urdf") or Path(robot).is_file():
         return RobotModel.from_urdf(robot, floating_base=not fixed_base)
+    if robot.lower().startswith("icub"):  # a model name, as dump_taskset writes it
+        try:
+            return load_model(robot, floating_base=not fixed_base)
+        except Exception:  # not a variant icub-models knows: the message below says so
+            pass
     raise OcraError(
-        f"unknown robot {robot!r}; expected {', '.join(ROBOTS)} or the path of a .urdf file"
+        f"unknown robot {robot!r}; expected {', '.join(ROBOTS)}, an icub-models variant "
+        f"such as {DEFAULT_VARIANT!r}, or the path of a .urdf file"
     )
+
+
+def limits_line(limits: LimitsSpec) -> str:
+    """The ``<limits>`` of a task set in words, e.g. ``torque on, position on (horizon
+    0.1 s), velocity off; 2 joints overridden: l_elbow (q_max 1.5), ...``."""
+    def switch(name: str, value: bool | None, extra: str = "") -> str:
+        state = "unchanged" if value is None else ("on" if value else "off")
+        return f"{name} {state}{extra}"
+
+    horizon = f" (horizon {_g(limits.horizon)} s)" if limits.horizon is not None else ""
+    words = [switch("torque", limits.torque), switch("position", limits.position, horizon),
+             switch("velocity", limits.velocity)]
+    text = ", ".join(words)
+    if limits.joints:
+        parts = []
+        for j in limits.joints:
+            values = [f"{k} {_g(getattr(j, k))}" for k in ("q_min", "q_max", "v_max", "tau_max")
+                      if getattr(j, k) is not None]
+            parts.append(f"{j.name} ({', '.join(values)})")
+        n = len(limits.joints)
+        text += f"; {n} joint{'s' if n != 1 else ''} overridden: " + ", ".join(parts)
+    return text
 
 
 def _g(value: float) -> str:
@@ -117,23 +146,32 @@ def _show(specs: TaskSet, out: TextIO) -> None:
             if shown and key not in ("name", "type", "source", "line"):
                 print(f"    {key} = {value!r}", file=out)
     if specs.limits is not None:
-        print(f"limits: {specs.limits!r}", file=out)
+        print(f"limits: {limits_line(specs.limits)}", file=out)
 
 
 def _robot_of(path: str) -> str | None:
     try:
-        doc = read_xml(path, root_tag="taskset", item_tag="task")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the real load reports them
+            doc = read_xml(path, root_tag="taskset", item_tag="task", accept_roots=("tasks",))
     except TaskSetError:
         return None  # the real load reports it
     return doc.root.get("robot") if not doc.wrapped else None
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    """Bad arguments: one line on standard error (what was wrong, where to look), exit 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: {message} (see {self.prog.split()[0]} --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _OneLineParser(
         prog="ocra-taskset",
         description="Check and show OCRA-Python XML task sets (see docs/tasksets.md).",
     )
-    sub = p.add_subparsers(dest="command", required=True)
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_OneLineParser)
     for name, helptext in (("check", "validate a task set and print a table of its tasks"),
                            ("show", "print the resolved task specs")):
         s = sub.add_parser(name, help=helptext, description=helptext)
@@ -154,10 +192,19 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None, *, out: TextIO | None = None,
          err: TextIO | None = None) -> int:
-    """Run the command; returns the exit status."""
+    """Run the command; returns the exit status (never a traceback: anything unexpected
+    is one line on standard error and status 1)."""
     out = out or sys.stdout
     err = err or sys.stderr
     args = _parser().parse_args(argv)
+    try:
+        return _run(args, out, err)
+    except Exception as exc:  # one line, never a traceback
+        print(f"ocra-taskset: {type(exc).__name__}: {exc}", file=err)
+        return 1
+
+
+def _run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     robot_name = args.robot or _robot_of(args.file) or "icub"
     try:
         model = load_robot(robot_name, variant=args.variant, fixed_base=args.fixed_base)
@@ -187,7 +234,7 @@ def main(argv: Sequence[str] | None = None, *, out: TextIO | None = None,
     if specs:
         print(spec_table(specs), file=out)
     if specs.limits is not None:
-        print(f"limits: {specs.limits!r}", file=out)
+        print(f"limits: {limits_line(specs.limits)}", file=out)
     if args.cycle:
         import numpy as np
 

@@ -24,6 +24,7 @@ always consequences of the first); *schema* errors are all reported.
 from __future__ import annotations
 
 import re
+import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,11 +34,13 @@ from lxml import etree
 from .errors import TaskSetError, close_matches
 
 __all__ = [
+    "MAX_DOCUMENT_BYTES",
     "AttributeInfo",
     "ElementInfo",
     "Problems",
     "XmlDocument",
     "XmlSchema",
+    "XmlWarning",
     "expected_phrase",
     "read_xml",
 ]
@@ -88,11 +91,13 @@ class Problems:
     def __init__(self, source: str) -> None:
         self.source = source
         self._items: list[tuple[int | None, str]] = []
+        self._seen: set[tuple[int | None, str]] = set()
 
     def add(self, line: int | None, message: str) -> None:
         """Record ``message`` (``what is wrong; expected what``) at 1-based ``line``."""
         item = (line, message)
-        if item not in self._items:
+        if item not in self._seen:
+            self._seen.add(item)
             self._items.append(item)
 
     def __len__(self) -> int:
@@ -148,15 +153,36 @@ class XmlDocument:
 
 
 _DECL = re.compile(rb"\A(\xef\xbb\xbf)?<\?xml\b.*?\?>", re.DOTALL)
-_DOCTYPE = re.compile(rb"<!DOCTYPE", re.IGNORECASE)
+
+
+#: The largest document :func:`read_xml` reads [bytes]. Task sets are a few kilobytes; 4 MiB
+#: (some 120 000 tasks) loads in about 3 s; beyond it the document is refused at once.
+MAX_DOCUMENT_BYTES = 4 * 1024 * 1024
+
+
+def _too_large(size: str, name: str) -> TaskSetError:
+    return TaskSetError(
+        f"the document is too large ({size}); expected at most {MAX_DOCUMENT_BYTES} bytes "
+        f"(ocra_utils.xml.MAX_DOCUMENT_BYTES)", name)
 
 
 def _load_bytes(source: str | bytes | Path) -> tuple[bytes, str]:
     """The document's bytes and its name for messages."""
-    if isinstance(source, bytes):
-        return source, "<string>"
+    if isinstance(source, (bytes, bytearray)):
+        if len(source) > MAX_DOCUMENT_BYTES:
+            raise _too_large(f"{len(source)} bytes", "<string>")
+        return bytes(source), "<string>"
     if isinstance(source, str) and "<" in source:
-        data = source.encode("utf-8")
+        if len(source) > MAX_DOCUMENT_BYTES:
+            raise _too_large(f"{len(source)} characters", "<string>")
+        try:
+            data = source.encode("utf-8")
+        except UnicodeEncodeError as exc:
+            raise TaskSetError(
+                f"the text holds a character that is not valid Unicode "
+                f"({source[exc.start]!r} at index {exc.start}, a lone surrogate); expected "
+                "valid Unicode text", "<string>", source.count("\n", 0, exc.start) + 1,
+            ) from None
         match = _DECL.match(data)
         if match:  # the text is already decoded: its encoding declaration no longer holds
             decl = match.group(0)
@@ -168,19 +194,21 @@ def _load_bytes(source: str | bytes | Path) -> tuple[bytes, str]:
             f"cannot read a task set from a {type(source).__name__}; expected a file path, "
             "XML text or bytes"
         )
-    path = Path(source)
+    name = str(source)
     try:
-        return path.read_bytes(), str(source)
-    except OSError as exc:
-        reason = exc.strerror or type(exc).__name__
+        path = Path(source)
+        with path.open("rb") as stream:  # a bounded read: /dev/zero ends here too
+            data = stream.read(MAX_DOCUMENT_BYTES + 1)
+    except (OSError, ValueError) as exc:  # ValueError: a NUL byte in the path
+        reason = (exc.strerror if isinstance(exc, OSError) else None) or str(exc) \
+            or type(exc).__name__
         raise TaskSetError(
             f"cannot read the file ({reason}); expected the path of a readable XML file",
-            source=str(source),
+            source=name.replace("\x00", "\\0"),
         ) from None
-
-
-def _line_of(data: bytes, offset: int) -> int:
-    return data.count(b"\n", 0, offset) + 1
+    if len(data) > MAX_DOCUMENT_BYTES:
+        raise _too_large(f"more than {MAX_DOCUMENT_BYTES} bytes", name)
+    return data, name
 
 
 def _parser() -> etree.XMLParser:
@@ -302,8 +330,48 @@ def _parse(data: bytes, source: str, wrapped: bool, wrapper: str) -> etree._Elem
     return root
 
 
+class XmlWarning(UserWarning):
+    """Something in a document that is read, but probably not as its author meant."""
+
+
+def _refuse_doctype(data: bytes, name: str) -> None:
+    """A document that did not parse: if it has a DOCTYPE (in any encoding), say so."""
+    for encoding in ("utf-8", "utf-16", "utf-32"):
+        try:
+            text = data.decode(encoding)
+        except UnicodeDecodeError:
+            continue
+        at = text.upper().find("<!DOCTYPE")
+        if at >= 0:
+            raise TaskSetError(_NO_DTD, name, text.count("\n", 0, at) + 1)
+
+
+_NO_DTD = ("DOCTYPE declarations are not allowed (no DTDs, no custom entities); expected "
+           "plain XML")
+
+
+def _refuse_dtd(root: etree._Element, name: str, data: bytes) -> None:
+    """Refuse a parsed document that declares a DTD or holds entity references.
+
+    Decided on the parsed document, whatever its encoding (UTF-16 and UTF-32 documents hide
+    a DOCTYPE from a search of the raw bytes). The parser neither loads DTDs nor resolves
+    entities nor uses the network (:func:`_parser`), so nothing was expanded.
+    """
+    tree = root.getroottree()
+    info = tree.docinfo
+    if info.doctype or tree.docinfo.internalDTD is not None:
+        _refuse_doctype(data, name)  # raises with the DOCTYPE's line when it finds it
+        raise TaskSetError(_NO_DTD, name, 1)
+    for entity in root.iter(etree.Entity):
+        raise TaskSetError(
+            f"entity reference {entity.text} is not allowed; expected plain text (or "
+            "&amp; &lt; &gt; &quot; &apos; and character references)",
+            name, entity.getparent().sourceline if entity.getparent() is not None else 1)
+
+
 def read_xml(
-    source: str | bytes | Path, *, root_tag: str, item_tag: str | None = None
+    source: str | bytes | Path, *, root_tag: str, item_tag: str | None = None,
+    accept_roots: Iterable[str] = (),
 ) -> XmlDocument:
     """Parse a document whose root is ``<root_tag>``, or a sequence of ``<item_tag>`` elements.
 
@@ -313,10 +381,12 @@ def read_xml(
         item_tag: if given, documents made of one or several top-level ``<item_tag>``
             elements are accepted and wrapped in a synthetic ``<root_tag>`` (its
             ``wrapped`` flag is set). Line numbers stay those of the source.
+        accept_roots: other root names read as ``<root_tag>`` silently; any other root
+            is read as ``<root_tag>`` too, with an :class:`XmlWarning`.
 
     Raises:
-        TaskSetError: unreadable file, DTD, syntax error (the first one), or a root element
-            that is neither ``root_tag`` nor ``item_tag``.
+        TaskSetError: unreadable or too large a file (:data:`MAX_DOCUMENT_BYTES`), invalid
+            Unicode, a DTD or an entity reference, a syntax error (the first one).
     """
     data, name = _load_bytes(source)
     if not data.strip():
@@ -325,34 +395,35 @@ def read_xml(
             + (f" or <{item_tag}> elements" if item_tag else ""),
             name, 1,
         )
-    m = _DOCTYPE.search(data)
-    if m:
-        raise TaskSetError(
-            "DOCTYPE declarations are not allowed (no DTDs, no custom entities); expected "
-            "plain XML", name, _line_of(data, m.start()),
-        )
     try:
         root = _parse(data, name, False, root_tag)
     except TaskSetError as exc:
         if item_tag is None or "unexpected content after the end" not in str(exc):
+            _refuse_doctype(data, name)  # a DTD makes other errors; say what is wrong
             raise
         root = None  # several top-level elements: wrap them below
+    if root is not None:
+        _refuse_dtd(root, name, data)
     if root is not None and root.tag == root_tag:
         return XmlDocument(root, name, False)
     if root is not None and root.tag != item_tag:
+        # any wrapping root is read as <root_tag> (lines are kept); a name other than the
+        # usual ones gets a warning
         tag = root.tag if isinstance(root.tag, str) else "?"
-        expected = [root_tag] + ([item_tag] if item_tag else [])
-        raise TaskSetError(
-            f"unknown root element <{tag}>; expected <{root_tag}>"
-            + (f" or top-level <{item_tag}> elements" if item_tag else "")
-            + _did_you_mean(tag, expected, "<>"),
-            name, root.sourceline,
-        )
+        if tag not in accept_roots:
+            warnings.warn(
+                f"{name}:{root.sourceline}: root element <{tag}> read as <{root_tag}>; "
+                f"expected <{root_tag}>" + (f" or top-level <{item_tag}> elements"
+                                             if item_tag else ""),
+                XmlWarning, stacklevel=2)
+        root.tag = root_tag
+        return XmlDocument(root, name, False)
     # wrap: open the synthetic root right after the XML declaration, on the same line
     m = _DECL.match(data)
     cut = m.end() if m else (3 if data.startswith(b"\xef\xbb\xbf") else 0)
     wrapped_data = data[:cut] + f"<{root_tag}>".encode() + data[cut:] + f"</{root_tag}>".encode()
     root = _parse(wrapped_data, name, True, root_tag)
+    _refuse_dtd(root, name, data)
     for child in root:
         if child.tag == root_tag:
             raise TaskSetError(
@@ -384,6 +455,30 @@ class ElementInfo:
     text_type: str | None = None
     text_doc: str = ""
     doc: str = ""
+
+
+def _paths(root: etree._Element) -> dict[str, etree._Element]:
+    """Every element by its XPath as libxml2 writes it (``/a/b[2]/c``), in one pass.
+
+    ``tree.getpath`` counts the preceding siblings of each element: quadratic over 10 000
+    siblings.
+    """
+    out: dict[str, etree._Element] = {}
+    stack = [(root, f"/{root.tag}")]
+    while stack:
+        element, path = stack.pop()
+        out[path] = element
+        kids = [k for k in element if isinstance(k.tag, str)]
+        if not kids:
+            continue
+        total: dict[str, int] = {}
+        for k in kids:
+            total[k.tag] = total.get(k.tag, 0) + 1
+        seen: dict[str, int] = {}
+        for k in kids:
+            n = seen[k.tag] = seen.get(k.tag, 0) + 1
+            stack.append((k, f"{path}/{k.tag}[{n}]" if total[k.tag] > 1 else f"{path}/{k.tag}"))
+    return out
 
 
 def _copy_tree(root: etree._Element) -> etree._Element:
@@ -507,28 +602,49 @@ class XmlSchema:
 
         libxml2 stops checking the siblings that follow an element it did not expect, so the
         validation runs again on a copy without those elements (a few rounds at most) until
-        every problem is found. ``root`` itself is never modified.
+        every problem is found. ``root`` itself is never modified. libxml2's cost grows with
+        the square of the number of errors in one validation, so an invalid document is
+        validated in slices of :attr:`SLICE` top-level elements: the cost stays linear.
         """
-        if self.schema.validate(root.getroottree()):
+        children = list(root)
+        step = self.SLICE
+        if len(children) <= step and self._valid(root.getroottree()):
             return []
-        copy = _copy_tree(root)
-        origin = dict(zip(copy.iter(), root.iter(), strict=True))
-        tree = copy.getroottree()
+        faulty: list[etree._Element] = []
+        for start in range(0, max(len(children), 1), step):
+            faulty += self._validate_slice(root, children[start:start + step], problems)
+        return faulty
+
+    #: top-level elements validated together once a document is known to be invalid
+    SLICE = 200
+
+    def _validate_slice(self, root: etree._Element, children: list[etree._Element],
+                        problems: Problems) -> list[etree._Element]:
+        import copy as _copy
+
+        top = etree.Element(root.tag, dict(root.attrib))
+        top.sourceline = root.sourceline
+        top.text = root.text
+        origin: dict[etree._Element, etree._Element] = {top: root}
+        for child in children:
+            dup = _copy.deepcopy(child)
+            dup.tail = child.tail
+            top.append(dup)
+            origin.update(zip(dup.iter(), child.iter(), strict=True))
+        tree = top.getroottree()
         faulty: list[etree._Element] = []
         seen: set[tuple[int, str, str]] = set()
         for _round in range(20):
-            if self.schema.validate(tree):
+            if self._valid(tree):
                 break
             unexpected = []
+            by_path: dict[str, etree._Element] | None = None
             for err in self.schema.error_log:
                 element = None
                 if err.path:
-                    try:
-                        found = tree.xpath(err.path)
-                    except etree.XPathError:
-                        found = []
-                    if found and isinstance(found[0], etree._Element):
-                        element = found[0]
+                    if by_path is None:  # one pass over the tree, not one xpath per error
+                        by_path = _paths(top)
+                    element = by_path.get(err.path)
                 if element is not None:
                     faulty.append(origin.get(element, element))
                     if "This element is not expected" in err.message:
@@ -545,6 +661,13 @@ class XmlSchema:
             for element in removable:
                 element.getparent().remove(element)
         return faulty
+
+    def _valid(self, tree: etree._ElementTree) -> bool:
+        try:
+            return bool(self.schema.validate(tree))
+        except etree.Error as exc:  # libxml2's "internal error" on odd nodes
+            raise TaskSetError(f"the document cannot be validated ({exc}); expected plain "
+                               "XML elements, attributes and text") from None
 
     _ATTR = re.compile(r"^Element '([^']+)', attribute '([^']+)': (.*)$", re.DOTALL)
     _ELEM = re.compile(r"^Element '([^']+)': (.*)$", re.DOTALL)
@@ -601,14 +724,17 @@ class XmlSchema:
         if m:
             facet, _value, tail = m.groups()
             if facet in ("minInclusive", "minExclusive", "maxInclusive", "maxExclusive"):
-                bound = re.search(r"\('([^']*)'\)", tail)
-                limit = bound.group(1) if bound else "?"
-                words = {
-                    "minInclusive": f"is below the minimum {limit}",
-                    "minExclusive": f"must be greater than {limit}",
-                    "maxInclusive": f"is above the maximum {limit}",
-                    "maxExclusive": f"must be less than {limit}",
-                }[facet]
+                quoted = re.findall(r"'([^']*)'", tail)
+                if quoted:
+                    limit = quoted[-1]
+                    words = {
+                        "minInclusive": f"is below the minimum {limit}",
+                        "minExclusive": f"must be greater than {limit}",
+                        "maxInclusive": f"is above the maximum {limit}",
+                        "maxExclusive": f"must be less than {limit}",
+                    }[facet]
+                else:
+                    words = "is out of range"
                 return f"{target} {words}; expected {doc}"
             if facet == "enumeration":
                 return f"{target} is not an allowed value; expected {doc}"

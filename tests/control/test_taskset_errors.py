@@ -64,10 +64,6 @@ CASES = {
     "doctype": ("""
 <!DOCTYPE taskset [<!ENTITY x "y">]> @@
 <taskset/>""", ["DOCTYPE declarations are not allowed"]),
-    "unknown root element": ("""
-<tasks> @@
-  <task name="com" type="com"/>
-</tasks>""", ["unknown root element <tasks>", "expected <taskset>", "<taskset>?"]),
     "taskset after top-level tasks": ("""
 <task name="com" type="com"/>
 <taskset> @@

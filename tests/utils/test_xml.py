@@ -5,7 +5,14 @@ from __future__ import annotations
 import pytest
 
 from ocra_utils import TaskSetError
-from ocra_utils.xml import Problems, XmlSchema, expected_phrase, read_xml
+from ocra_utils.xml import (
+    MAX_DOCUMENT_BYTES,
+    Problems,
+    XmlSchema,
+    XmlWarning,
+    expected_phrase,
+    read_xml,
+)
 
 XSD = """<?xml version="1.0"?>
 <xs:schema xmlns:xs="http://www.w3.org/2001/XMLSchema">
@@ -60,8 +67,38 @@ def test_syntax_errors_say_where_and_what(tmp_path):
     path.write_bytes(b"<root>\n\n  <item a='1' a='2'/>\n</root>")
     with pytest.raises(TaskSetError, match=r"f\.xml:3: an attribute is given twice"):
         read_xml(path, root_tag="root")
-    with pytest.raises(TaskSetError, match="unknown root element <rot>"):
-        read_xml("<rot/>", root_tag="root")
+    # any other root is read as the expected one, with a warning (issue 8 item 10)
+    with pytest.warns(XmlWarning, match="root element <rot> read as <root>"):
+        doc = read_xml("<rot>\n<item/>\n</rot>", root_tag="root")
+    assert doc.root.tag == "root" and doc.root[0].sourceline == 2
+    doc = read_xml("<roots/>", root_tag="root", accept_roots=("roots",))  # silently
+    assert doc.root.tag == "root"
+
+
+DTD = ('<?xml version="1.0" encoding="{enc}"?>\n<!DOCTYPE root [<!ENTITY k "5.0">]>\n'
+       '<root><item kp="&k;"/></root>\n')
+
+
+@pytest.mark.parametrize("encoding", ["UTF-8", "UTF-16", "UTF-16-LE", "UTF-32"])
+def test_a_dtd_is_refused_in_any_encoding(encoding):
+    data = DTD.format(enc=encoding).encode(encoding.lower())
+    with pytest.raises(TaskSetError, match=r"<string>:2: DOCTYPE declarations are not"):
+        read_xml(data, root_tag="root")
+
+
+def test_inputs_that_are_not_documents_give_typed_errors(tmp_path):
+    with pytest.raises(TaskSetError, match="null byte"):
+        read_xml("a\x00b.xml", root_tag="root")
+    with pytest.raises(TaskSetError, match="not valid Unicode"):
+        read_xml("<root>\ud800</root>", root_tag="root")
+    with pytest.raises(TaskSetError, match="too large"):
+        read_xml("/dev/zero", root_tag="root")
+    with pytest.raises(TaskSetError, match="too large"):
+        read_xml(b"<root>" + b" " * MAX_DOCUMENT_BYTES + b"</root>", root_tag="root")
+    with pytest.raises(TaskSetError, match="cannot read"):
+        read_xml(tmp_path, root_tag="root")
+    with pytest.raises(TaskSetError, match="cannot read a task set from a NoneType"):
+        read_xml(None, root_tag="root")
 
 
 def test_schema_index_and_messages(schema):

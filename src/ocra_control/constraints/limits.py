@@ -27,7 +27,6 @@ infinite bounds (no constraint).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -37,11 +36,43 @@ from ocra_utils import InvalidValueError
 __all__ = ["JointLimits", "JointVelocityLimits", "TorqueLimits", "clip_torques"]
 
 
-@dataclass
-class TorqueLimits:
-    """``|tau| <= tau_max`` with the model's limits (joints with ``inf`` are unbounded)."""
+class _Switch:
+    """A limit that can be switched on and off; its fields are checked when set."""
 
-    enabled: bool = True
+    def __init__(self, enabled: bool = True) -> None:
+        self.enabled = enabled
+
+    @property
+    def enabled(self) -> bool:
+        """Whether the limit is a constraint of the QPs."""
+        return self._enabled
+
+    @enabled.setter
+    def enabled(self, value: bool) -> None:
+        if not isinstance(value, (bool, np.bool_)):
+            raise InvalidValueError(f"{type(self).__name__}.enabled: expected True or False, "
+                                    f"got {value!r}")
+        self._enabled = bool(value)
+
+    def __repr__(self) -> str:
+        fields = ", ".join(f"{k.lstrip('_')}={v!r}" for k, v in vars(self).items())
+        return f"{type(self).__name__}({fields})"
+
+    def __eq__(self, other: object) -> bool:
+        return type(other) is type(self) and vars(other) == vars(self)
+
+    __hash__ = None  # type: ignore[assignment]  # mutable
+
+
+def _horizon(value: object, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not (math.isfinite(value) and value > 0):
+        raise InvalidValueError(f"{what}: expected a finite number of seconds > 0, got {value!r}")
+    return float(value)
+
+
+class TorqueLimits(_Switch):
+    """``|tau| <= tau_max`` with the model's limits (joints with ``inf`` are unbounded)."""
 
     def bounds(self, tau_max: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper torque bounds [Nm]."""
@@ -73,24 +104,38 @@ def clip_torques(tau: np.ndarray, tau_max: np.ndarray, accept: np.ndarray,
     return -math.inf
 
 
-@dataclass
-class JointLimits:
+class JointLimits(_Switch):
     """Position limits through an acceleration bound over ``horizon`` seconds."""
 
-    enabled: bool = True
-    horizon: float = 0.1
+    def __init__(self, enabled: bool = True, horizon: float = 0.1) -> None:
+        super().__init__(enabled)
+        self.horizon = horizon
 
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.horizon) and self.horizon > 0):
-            raise InvalidValueError(f"joint limit horizon: expected > 0 [s], got {self.horizon}")
+    @property
+    def horizon(self) -> float:
+        """The horizon ``h`` [s] (finite, > 0)."""
+        return self._horizon
+
+    @horizon.setter
+    def horizon(self, value: float) -> None:
+        self._horizon = _horizon(value, "joint limit horizon")
 
 
-@dataclass
-class JointVelocityLimits:
+class JointVelocityLimits(_Switch):
     """Velocity limits reached no sooner than ``horizon`` seconds (``None``: the period)."""
 
-    enabled: bool = True
-    horizon: float | None = None
+    def __init__(self, enabled: bool = True, horizon: float | None = None) -> None:
+        super().__init__(enabled)
+        self.horizon = horizon
+
+    @property
+    def horizon(self) -> float | None:
+        """The horizon ``h_v`` [s] (finite, > 0), or ``None`` for the control period."""
+        return self._horizon
+
+    @horizon.setter
+    def horizon(self, value: float | None) -> None:
+        self._horizon = None if value is None else _horizon(value, "velocity limit horizon")
 
 
 class AccelerationBounds:

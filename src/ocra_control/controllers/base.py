@@ -77,6 +77,12 @@ def _number(value: Any, name: str) -> float:
     return out
 
 
+def _limit(value: Any, kind: type, name: str) -> Any:
+    if not isinstance(value, kind):
+        raise InvalidValueError(f"{name}: expected a {kind.__name__}, got {value!r}")
+    return value
+
+
 def _get_solver(name: str, options: Mapping[str, Any] | None, screen: bool = True,
                 predict: bool = True) -> Any:
     """A solver for the control loop.
@@ -141,9 +147,9 @@ class WholeBodyController(abc.ABC):
         self.model = model
         self.dt = float(dt)
         self._formulation = Formulation.parse(formulation)
-        self.torque_limits = TorqueLimits(enabled=torque_limits)
-        self.joint_limits = JointLimits(enabled=joint_limits, horizon=joint_limit_horizon)
-        self.velocity_limits = JointVelocityLimits(enabled=velocity_limits)
+        self.torque_limits = TorqueLimits(enabled=bool(torque_limits))
+        self.joint_limits = JointLimits(enabled=bool(joint_limits), horizon=joint_limit_horizon)
+        self.velocity_limits = JointVelocityLimits(enabled=bool(velocity_limits))
         self.regularization = dict(_DEFAULT_REG)
         for key, value in (regularization or {}).items():
             if key not in _DEFAULT_REG:
@@ -171,6 +177,33 @@ class WholeBodyController(abc.ABC):
         self._accept_key: Any = None
         self._accept = np.zeros(0)
         self.model.need_minv = self._formulation.needs_minv
+
+    @property
+    def torque_limits(self) -> TorqueLimits:
+        """The torque limits (``.enabled``)."""
+        return self._torque_limits
+
+    @torque_limits.setter
+    def torque_limits(self, value: TorqueLimits) -> None:
+        self._torque_limits = _limit(value, TorqueLimits, "torque_limits")
+
+    @property
+    def joint_limits(self) -> JointLimits:
+        """The joint position limits (``.enabled``, ``.horizon``)."""
+        return self._joint_limits
+
+    @joint_limits.setter
+    def joint_limits(self, value: JointLimits) -> None:
+        self._joint_limits = _limit(value, JointLimits, "joint_limits")
+
+    @property
+    def velocity_limits(self) -> JointVelocityLimits:
+        """The joint velocity limits (``.enabled``, ``.horizon``)."""
+        return self._velocity_limits
+
+    @velocity_limits.setter
+    def velocity_limits(self, value: JointVelocityLimits) -> None:
+        self._velocity_limits = _limit(value, JointVelocityLimits, "velocity_limits")
 
     @property
     def hard_tolerance(self) -> float:
@@ -277,10 +310,12 @@ class WholeBodyController(abc.ABC):
     def add_tasks(self, tasks: Iterable[Task]) -> list[Task]:
         """Add several tasks atomically: if one fails, none is added."""
         tasks = list(tasks)
-        names = [t.name for t in tasks]
-        for n in names:
-            if names.count(n) > 1:
-                raise DuplicateNameError(f"two tasks named {n!r} in the same batch")
+        seen: set[str] = set()
+        for t in tasks:
+            name = getattr(t, "name", None)
+            if name in seen:
+                raise DuplicateNameError(f"two tasks named {name!r} in the same batch")
+            seen.add(name)  # type: ignore[arg-type]
         added: list[Task] = []
         try:
             for t in tasks:

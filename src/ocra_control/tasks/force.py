@@ -12,6 +12,7 @@ sensor); without a measurement the servo is open-loop (``w* = w_ref``).
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
@@ -59,16 +60,51 @@ class ContactForceTask(Task):
             raise InvalidValueError(
                 f"task {name!r}: components must be among {' '.join(_COMPONENTS)}, got {bad}"
             )
-        if kp < 0 or ki < 0 or dt <= 0:
-            raise InvalidValueError(f"task {name!r}: expected kp, ki >= 0 and dt > 0")
         self.contact = contact
         self.components = np.array([_COMPONENTS[c] for c in comps], dtype=int)
-        self.kp, self.ki, self.dt = float(kp), float(ki), float(dt)
+        self.kp, self.ki, self.dt = kp, ki, dt
         self._w_ref = np.zeros(6)
         self._w_meas: np.ndarray | None = None
         self._integral = np.zeros(6)
         self.force_columns = slice(0, 0)  # set by the controller's layout
         self._nf = 0
+
+    def _check(self, value: float, what: str, *, positive: bool = False) -> float:
+        ok = not isinstance(value, bool) and isinstance(value, (int, float, np.integer,
+                                                                 np.floating))
+        v = float(value) if ok else math.nan
+        if not (math.isfinite(v) and (v > 0 if positive else v >= 0)):
+            want = "> 0" if positive else ">= 0"
+            raise InvalidValueError(f"task {self.name!r}: {what} expected a finite number "
+                                    f"{want}, got {value!r}")
+        return v
+
+    @property
+    def kp(self) -> float:
+        """Proportional gain on the wrench error [-] (finite, >= 0)."""
+        return self._kp
+
+    @kp.setter
+    def kp(self, value: float) -> None:
+        self._kp = self._check(value, "kp")
+
+    @property
+    def ki(self) -> float:
+        """Integral gain [1/s] (finite, >= 0)."""
+        return self._ki
+
+    @ki.setter
+    def ki(self, value: float) -> None:
+        self._ki = self._check(value, "ki")
+
+    @property
+    def dt(self) -> float:
+        """The period of the integral [s] (finite, > 0)."""
+        return self._dt
+
+    @dt.setter
+    def dt(self, value: float) -> None:
+        self._dt = self._check(value, "dt", positive=True)
 
     def _bind(self, model: RobotModel) -> int:
         return len(self.components)

@@ -34,18 +34,24 @@ __all__ = ["FrameTask", "as_rotation"]
 def as_rotation(value: object, what: str) -> np.ndarray:
     """A rotation from a 3x3 matrix, a pin.SE3 (its rotation) or a quaternion (x, y, z, w)."""
     if isinstance(value, pin.SE3):
-        return value.rotation.copy()
-    if isinstance(value, pin.Quaternion):
-        return value.toRotationMatrix()
-    arr = np.asarray(value, dtype=float)
+        value = value.rotation  # checked below like any matrix (it may hold NaN)
+    elif isinstance(value, pin.Quaternion):
+        value = value.coeffs()  # x, y, z, w
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ShapeError(f"{what}: expected a 3x3 rotation, a quaternion (x, y, z, w) or an "
+                         f"SE3, got {value!r:.80}") from None
     if arr.shape == (4,):
         n = np.linalg.norm(arr)
         if not np.isfinite(n) or n < 1e-9:
             raise InvalidValueError(f"{what}: expected a unit quaternion (x, y, z, w), got {arr}")
         return pin.Quaternion(arr / n).toRotationMatrix()
     if arr.shape == (3, 3):
-        if not np.all(np.isfinite(arr)) or np.abs(arr @ arr.T - np.eye(3)).max() > 1e-6:
-            raise InvalidValueError(f"{what}: expected a rotation matrix (orthonormal)")
+        if not np.all(np.isfinite(arr)) or np.abs(arr @ arr.T - np.eye(3)).max() > 1e-6 \
+                or not np.linalg.det(arr) > 0.0:
+            raise InvalidValueError(f"{what}: expected a rotation matrix (orthonormal, "
+                                    f"det +1; not a reflection), got {arr.tolist()}")
         return arr.copy()
     raise ShapeError(f"{what}: expected a 3x3 rotation, a quaternion (x, y, z, w) or an SE3")
 
@@ -66,8 +72,8 @@ class FrameTask(MotionTask):
             raise InvalidValueError(f"task {name!r}: frame must be a name, got {frame!r}")
         self.frame = frame
         if isinstance(offset, pin.SE3):
-            self.offset = offset.translation.copy()
-            self.offset_rotation = offset.rotation.copy()
+            self.offset = as_vector(offset.translation, 3, f"task {name!r}: offset").copy()
+            self.offset_rotation = as_rotation(offset, f"task {name!r}: offset rotation")
         else:
             self.offset = (
                 np.zeros(3) if offset is None

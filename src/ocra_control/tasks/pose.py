@@ -59,8 +59,9 @@ class PoseTask(FrameTask):
         if pose is not None:
             if not isinstance(pose, pin.SE3):
                 raise ShapeError(f"task {self.name!r}: desired pose must be a pinocchio.SE3")
-            self._p_des = as_vector(pose.translation, 3, f"task {self.name!r}: position").copy()
+            p_des = as_vector(pose.translation, 3, f"task {self.name!r}: position").copy()
             self._R_des = as_rotation(pose.rotation, f"task {self.name!r}: orientation")
+            self._p_des = p_des
         self._v_des6, self._a6 = self._set_rates(velocity, acceleration, 6)
         self.a_ref = self._a6[self._rows]
 

@@ -347,7 +347,12 @@ def add_taskset(
     if isinstance(taskset, (str, bytes, Path)):
         specs: list[TaskSpec] = load_taskset(taskset, controller.model)
     else:
-        specs = taskset if isinstance(taskset, TaskSet) else list(taskset)
+        try:
+            specs = taskset if isinstance(taskset, TaskSet) else list(taskset)
+        except TypeError:
+            raise TaskSetError(f"add_taskset: cannot read a task set from "
+                               f"{type(taskset).__name__}; expected a file path, XML text or "
+                               "bytes, or task specs") from None
         for s in specs:
             if not isinstance(s, TaskSpec):
                 raise TaskSetError(f"add_taskset: expected TaskSpec objects, got "

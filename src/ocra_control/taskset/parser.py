@@ -914,7 +914,7 @@ def load_taskset(source: str | bytes | Path, model: RobotModel) -> TaskSet:
     """
     if not isinstance(model, RobotModel):
         raise TaskSetError(f"load_taskset: expected a RobotModel, got {type(model).__name__}")
-    doc = read_xml(source, root_tag="taskset", item_tag="task")
+    doc = read_xml(source, root_tag="taskset", item_tag="task", accept_roots=("tasks",))
     problems = Problems(doc.source)
     faulty = schema().validate(doc.root, problems)
     skipped = {_task_of(e) for e in faulty} - {None}
@@ -955,8 +955,8 @@ def load_taskset(source: str | bytes | Path, model: RobotModel) -> TaskSet:
         if type_ is None:
             candidates = list(TASK_TYPES) + list(TYPE_ALIASES)
             ctx.error(el, f"unknown task type '{raw}' of task '{name}'; expected one of "
-                      f"{', '.join(TASK_TYPES)} (case-insensitive)"
-                      f"{_suggest(raw.lower(), candidates)}")
+                      f"{', '.join(TASK_TYPES)}, or the aliases {', '.join(TYPE_ALIASES)} "
+                      f"(case-insensitive){_suggest(raw.lower(), candidates)}")
             continue
         if how == "legacy":
             ctx.warn(el.sourceline, f"task type '{raw}' is OCRA's legacy name; write "

@@ -1,0 +1,80 @@
+"""Task-set loading as a new user meets it, and its costs (issue 8, items 6, 7, 8, 10)."""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import pytest
+
+from ocra_control import CoMTask, WocraController, add_taskset, load_taskset
+from ocra_utils import DuplicateNameError, TaskSetError
+from ocra_utils.xml import MAX_DOCUMENT_BYTES
+
+
+def _errors(n: int) -> str:
+    return "<taskset>\n" + "".join(
+        f'<task name="t{i}" type="com"><params kp="-1"/></task>\n' for i in range(n)
+    ) + "</taskset>"
+
+
+def test_a_tasks_root_is_read_with_its_line_numbers(icub):
+    text = '<tasks>\n  <task name="com" type="com">\n    <params kp="-1"/>\n  </task>\n</tasks>'
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # <tasks> needs no warning
+        with pytest.raises(TaskSetError) as info:
+            load_taskset(text, icub)
+    assert info.value.problems[0].startswith("<string>:3: attribute kp=\"-1\"")
+    assert [s.name for s in load_taskset(text.replace('"-1"', '"10"'), icub)] == ["com"]
+
+
+def test_the_range_message_names_its_bound(icub):
+    text = ('<taskset><task name="c" type="pointcontact"><segment>l_sole</segment>'
+            '<params mu="-0.3"/></task></taskset>')
+    with pytest.raises(TaskSetError) as info:
+        load_taskset(text, icub)
+    message = " ".join(info.value.problems)
+    assert 'mu="-0.3" of <params> must be greater than 0' in message and "?" not in message
+
+
+def test_a_type_suggestion_is_in_the_expected_list(icub):
+    with pytest.raises(TaskSetError) as info:
+        load_taskset('<taskset><task name="o" type="orientaton"/></taskset>', icub)
+    message = info.value.problems[0]
+    expected, _, suggested = message.partition("(did you mean")
+    for word in suggested.replace("?)", "").replace(" or ", ",").split(","):
+        assert word.strip().strip("'") in expected, message
+
+
+@pytest.mark.parametrize("bad", [None, 3, object()])
+def test_add_taskset_refuses_what_is_no_task_set(icub, bad):
+    with pytest.raises(TaskSetError, match="expected a file path"):
+        add_taskset(WocraController(icub), bad)
+
+
+def test_reporting_many_errors_costs_linear_time(icub):
+    """16 000 tasks with kp="-1" took 13.7 s (an xpath per error, quadratic schema
+    validation, a list scan per problem); they now take about 0.3 s."""
+    start = time.perf_counter()
+    with pytest.raises(TaskSetError) as info:
+        load_taskset(_errors(16000), icub)
+    elapsed = time.perf_counter() - start
+    assert len(info.value.problems) == 16000
+    assert elapsed < 5.0
+
+
+def test_a_document_over_the_size_limit_is_refused_at_once(icub):
+    text = _errors(1) + " " * MAX_DOCUMENT_BYTES
+    start = time.perf_counter()
+    with pytest.raises(TaskSetError, match="too large"):
+        load_taskset(text, icub)
+    assert time.perf_counter() - start < 1.0
+
+
+def test_add_tasks_checks_duplicates_in_linear_time(icub):
+    ctrl = WocraController(icub)
+    tasks = [CoMTask(f"c{i}") for i in range(20000)] + [CoMTask("c0")]
+    start = time.perf_counter()
+    with pytest.raises(DuplicateNameError, match="'c0'"):
+        ctrl.add_tasks(tasks)
+    assert time.perf_counter() - start < 1.0 and not ctrl.task_names
