@@ -27,9 +27,15 @@ def test_tutorial_runs(capsys):
     assert float(abs(com.error).max()) < 2e-3  # converged to the shifted CoM
 
 
-def test_readme_example_runs():
+def test_readme_examples_run_from_any_directory(tmp_path, monkeypatch, capsys):
     readme = DOCS.parent / "README.md"
-    code = _python_blocks(readme)[0]
+    first, tasksets = _python_blocks(readme)[:2]
+    assert len([line for line in first.splitlines() if line.strip()]) <= 20
+    monkeypatch.chdir(tmp_path)  # not the repository root
     namespace: dict[str, object] = {}
-    exec(compile(code, "README.md", "exec"), namespace)
+    exec(compile(first, "README.md", "exec"), namespace)
     assert namespace["result"].ok
+    out = capsys.readouterr().out
+    assert "ControllerStatus.OK" in out and "Nm" in out and "CoM error 0.0" in out
+    exec(compile(tasksets, "README.md", "exec"), namespace)
+    assert "com" in namespace["ctrl"].task_names

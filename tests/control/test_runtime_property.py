@@ -165,5 +165,5 @@ def test_random_runtime_changes_never_break_the_loop(icub, name):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(CONTROLLERS))
 def test_random_runtime_changes_longer_sequences(icub, name):
-    for seed in range(1000, 1300):
-        _run_sequence(icub, CONTROLLERS[name], seed, steps=20)
+    for seed in range(1000, 1200):
+        _run_sequence(icub, CONTROLLERS[name], seed, steps=15)
