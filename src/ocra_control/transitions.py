@@ -60,6 +60,8 @@ _GRAVITY = 9.81
 
 
 def _duration(value: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InvalidValueError(f"duration: expected a finite number >= 0 [s], got {value!r:.80}")
     d = float(value)
     if not (math.isfinite(d) and d >= 0.0):
         raise InvalidValueError(f"duration: expected a finite number >= 0 [s], got {value!r}")

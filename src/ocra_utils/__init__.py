@@ -4,7 +4,7 @@ Typed errors, array checks, quaternion and pose conversions, and a per-cycle tel
 recorder. It depends on numpy only (lxml for the XML helpers, matplotlib optionally).
 """
 
-from .arrays import as_matrix, as_vector, broadcast_vector, check_nonnegative
+from .arrays import as_floats, as_matrix, as_vector, broadcast_vector, check_nonnegative
 from .conversions import (
     matrix_to_pose,
     matrix_to_quat,
@@ -56,6 +56,7 @@ __all__ = [
     "UnknownNameError",
     "UnknownSolverError",
     "UnknownTaskError",
+    "as_floats",
     "as_matrix",
     "as_vector",
     "broadcast_vector",

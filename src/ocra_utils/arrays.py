@@ -31,9 +31,9 @@ def as_vector(
     if arr.ndim != 1 or (size is not None and arr.shape[0] != size):
         want = f"({size},)" if size is not None else "a 1-D vector"
         raise ShapeError(f"{name}: expected shape {want}, got shape {arr.shape}")
-    # one sum decides the common case (NaN and inf propagate through it; the rare overflow
-    # of entries near 1e308 falls through to the exact test)
-    if finite and not math.isfinite(arr.sum()) and not np.all(np.isfinite(arr)):
+    # one dot product decides the common case (NaN and inf propagate through it; the rare
+    # overflow of a huge finite vector falls through to the exact test)
+    if finite and not math.isfinite(arr.dot(arr)) and not np.all(np.isfinite(arr)):
         bad = np.flatnonzero(~np.isfinite(arr))[:5].tolist()
         raise InvalidValueError(f"{name}: expected finite values, got NaN/inf at indices {bad}")
     return arr
@@ -44,6 +44,12 @@ def _floats(value: npt.ArrayLike, expected: str) -> np.ndarray:
         return np.asarray(value, dtype=float)
     except (TypeError, ValueError, OverflowError):
         raise ShapeError(f"{expected}, got {value!r:.80}") from None
+
+
+def as_floats(value: npt.ArrayLike, name: str) -> np.ndarray:
+    """``value`` as a float array of any shape; what is not numbers raises
+    :class:`~ocra_utils.ShapeError` (not numpy's ``ValueError``/``TypeError``)."""
+    return _floats(value, f"{name}: expected numbers")
 
 
 def broadcast_vector(

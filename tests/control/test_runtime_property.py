@@ -167,3 +167,57 @@ def test_random_runtime_changes_never_break_the_loop(icub, name):
 def test_random_runtime_changes_longer_sequences(icub, name):
     for seed in range(1000, 1200):
         _run_sequence(icub, CONTROLLERS[name], seed, steps=15)
+
+
+JUNK = [None, "x", "", float("nan"), float("inf"), -1.0, 0.0, 1e308, 3, -2, [], [1.0, 2.0],
+        np.ones(3), np.ones(6), np.ones(32), np.ones((3, 3)), -np.eye(3), np.eye(3), object(),
+        True, {}, np.array([1.0, 0, 0, 0]), "l_sole", "com", "r_hand", 0.5, 1.0, 1e-3]
+METHODS = ["add_task", "remove_task", "activate", "deactivate", "set_level", "set_priority",
+           "set_weight", "release_contact", "engage_contact", "set_solver", "get_task",
+           "priority", "plan_move"]
+FIELDS = ["weight", "kp", "kd", "level", "a_ref", "mu", "min_normal_force",
+          "max_normal_force", "ki", "dt"]
+
+
+def _junk_call(rng, ctrl) -> None:
+    def junk():
+        return JUNK[rng.integers(len(JUNK))]
+
+    kind = int(rng.integers(4))
+    names = ctrl.task_names
+    task = ctrl.get_task(names[rng.integers(len(names))]) if names else None
+    if kind == 0:
+        method = getattr(ctrl, METHODS[rng.integers(len(METHODS))], None)
+        if method is not None:
+            method(*[junk() for _ in range(int(rng.integers(1, 4)))])
+    elif kind == 1 and task is not None:
+        field = FIELDS[rng.integers(len(FIELDS))]
+        if hasattr(task, field):
+            setattr(task, field, junk())
+    elif kind == 2 and task is not None and hasattr(task, "set_desired"):
+        task.set_desired(*[junk() for _ in range(int(rng.integers(1, 3)))])
+    else:
+        ctrl.formulation = junk()
+
+
+@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+def test_junk_arguments_give_typed_errors_and_the_loop_runs_on(icub, name):
+    """Every public call with arguments of every wrong type and value: a typed error (or
+    Python's own TypeError for a wrong number of arguments), never an exception from
+    ``compute()``, and OK results meet the hard constraints."""
+    for seed in range(200):
+        rng = np.random.default_rng(10_000 + seed)
+        icub.update(icub.home, np.zeros(icub.nv))
+        ctrl = icub_standing(icub, controller=CONTROLLERS[name],
+                             solver=str(rng.choice(["quadprog", "daqp", "proxsuite"])))
+        for step in range(6):
+            try:
+                _junk_call(rng, ctrl)
+            except OcraError:
+                pass
+            except TypeError as exc:  # a call with the wrong number of arguments
+                assert "positional argument" in str(exc) or "required" in str(exc), (
+                    f"seed {seed} step {step}: {exc}\n{traceback.format_exc(limit=-4)}")
+            result = ctrl.compute()
+            assert np.all(np.abs(result.tau) <= icub.tau_max)
+            assert_hard_constraints(result, ctrl)

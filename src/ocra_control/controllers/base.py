@@ -340,10 +340,12 @@ class WholeBodyController(abc.ABC):
 
     def get_task(self, name: str) -> Task:
         """The task called ``name``; unknown names raise :class:`UnknownTaskError`."""
-        try:
-            return self._tasks[name]
-        except KeyError:
-            raise UnknownTaskError(name, self._tasks, "in this controller") from None
+        task = self._tasks.get(name) if type(name) is str else None
+        if task is not None:
+            return task
+        if not isinstance(name, str):
+            raise InvalidValueError(f"expected a task name (a string), got {name!r:.80}")
+        raise UnknownTaskError(name, self._tasks, "in this controller")
 
     def has_task(self, name: str) -> bool:
         """Whether a task called ``name`` exists."""

@@ -49,6 +49,9 @@ Pair = tuple[str, str]
 
 
 def _coefficient(value: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InvalidValueError(f"priority coefficient: expected a number in [0, 1], got "
+                                f"{value!r:.80}")
     a = float(value)
     if not (0.0 <= a <= 1.0):
         raise InvalidValueError(f"priority coefficient: expected a number in [0, 1], got {value!r}")
@@ -290,7 +293,14 @@ class HybridController(CascadeController):
         Returns None when a condition cannot be met by changing ``m``'s coefficients (a
         fractional coefficient between other tasks).
         """
+        self.get_task(m)
         order = self._sync_order()[:]
+        if not isinstance(new_order, list) or sorted(map(str, new_order)) != sorted(order):
+            raise InvalidValueError(f"plan_move: expected new_order to be a list of every "
+                                    f"task's name ({len(order)}), got {new_order!r:.80}")
+        if not callable(final):
+            raise InvalidValueError(f"plan_move: expected final to be a function of a pair "
+                                    f"of names, got {final!r:.80}")
         value = self._pairs_of(m)
 
         def get(pair: Pair) -> float:

@@ -11,6 +11,8 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 import numpy.typing as npt
 
+from ocra_utils import as_floats
+
 from ._geometry import rotation_error
 from .frame_task import FrameTask, as_rotation
 
@@ -51,8 +53,9 @@ class OrientationTask(FrameTask):
         """
         if orientation is not None:
             self._R_des = as_rotation(orientation, f"task {self.name!r}: desired orientation")
-        vel = None if velocity is None else np.asarray(velocity, dtype=float)
-        acc = None if acceleration is None else np.asarray(acceleration, dtype=float)
+        what = f"task {self.name!r}: desired"
+        vel = None if velocity is None else as_floats(velocity, f"{what} velocity")
+        acc = None if acceleration is None else as_floats(acceleration, f"{what} acceleration")
         if vel is not None and vel.shape == (6,):
             vel = vel[3:]
         if acc is not None and acc.shape == (6,):

@@ -12,7 +12,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from ocra_utils import as_vector
+from ocra_utils import as_floats, as_vector
 
 from ._geometry import axes_name, parse_axes, point_terms
 from .frame_task import FrameTask
@@ -52,8 +52,9 @@ class PositionTask(FrameTask):
             if isinstance(position, pin.SE3):
                 position = position.translation
             self._p_des = as_vector(position, 3, f"task {self.name!r}: desired position").copy()
-        vel = None if velocity is None else np.asarray(velocity, dtype=float)
-        acc = None if acceleration is None else np.asarray(acceleration, dtype=float)
+        what = f"task {self.name!r}: desired"
+        vel = None if velocity is None else as_floats(velocity, f"{what} velocity")
+        acc = None if acceleration is None else as_floats(acceleration, f"{what} acceleration")
         if vel is not None and vel.shape == (6,):
             vel = vel[:3]
         if acc is not None and acc.shape == (6,):

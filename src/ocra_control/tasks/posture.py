@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-from ocra_utils import DuplicateNameError, ModelError, as_vector
+from ocra_utils import DuplicateNameError, ModelError, as_floats, as_vector
 
 from .base import MotionTask
 
@@ -87,7 +87,7 @@ class _PostureTask(MotionTask):
         n = self.dim
 
         def vec(x: npt.ArrayLike, what: str) -> np.ndarray:
-            arr = np.asarray(x, dtype=float)
+            arr = as_floats(x, f"task {self.name!r}: desired {what}")
             if arr.ndim == 0:
                 arr = np.full(n, float(arr))
             return as_vector(arr, n, f"task {self.name!r}: desired {what}").copy()
