@@ -546,7 +546,6 @@ class WholeBodyController(abc.ABC):
         except Exception as exc:  # nothing inside a cycle may stop the control loop
             self._dirty = True  # lay out again next cycle
             x = None
-            info.setdefault("message", "")
             info["message"] = f"{type(exc).__name__}: {exc}"
         t_end = time.perf_counter()
         timings = {
@@ -577,8 +576,9 @@ class WholeBodyController(abc.ABC):
                   notes: list[str]) -> np.ndarray | None:
         """``x`` if it meets the hard constraints, else the next method's answer, or None.
 
-        ``info["hard"]`` is the QP whose constraints are the cycle's hard constraints;
-        ``info["violation"]`` is set to the accepted relative violation.
+        ``info["hard"]`` is the QP whose constraints are the cycle's hard constraints (a
+        subclass that gives none has its ``x`` taken unchecked); ``info["violation"]`` is
+        set to the accepted relative violation.
         """
         hard = info.get("hard")
         if x is not None and hard is not None:
@@ -590,8 +590,8 @@ class WholeBodyController(abc.ABC):
                    f"{violation:.3g} (relative; tolerance {self._hard_tol:g})")
         elif x is None:
             why = str(info.get("message", "") or "QP failed")
-        else:
-            return None
+        else:  # a subclass that does not say what its hard constraints are
+            return x
         self._reset_solvers()  # no warm start or prediction from a rejected answer
         if self._budget is not None and time.perf_counter() - t_start > self._budget:
             info["message"] = f"{why}; cycle budget {self._budget:g} s spent, no retry"
@@ -645,7 +645,9 @@ class WholeBodyController(abc.ABC):
             tau_max = bounds[1]
             if self._accept_key is not bounds:  # within the hard tolerance: clipped
                 self._accept_key = bounds
-                self._accept = tau_max + self._hard_tol * (1.0 + tau_max)
+                # |tau| - tau_max <= tol (1 + |tau|), the bound rule of the acceptance check
+                tol = self._hard_tol
+                self._accept = (tau_max + tol) / (1.0 - tol)
             clipped = np.empty(tau.shape[0])
             over = clip_torques(tau, tau_max, self._accept, clipped)
             if over > -math.inf:  # clipped by more than the tolerance
