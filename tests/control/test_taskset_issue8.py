@@ -78,3 +78,24 @@ def test_add_tasks_checks_duplicates_in_linear_time(icub):
     with pytest.raises(DuplicateNameError, match="'c0'"):
         ctrl.add_tasks(tasks)
     assert time.perf_counter() - start < 1.0 and not ctrl.task_names
+
+
+DTD_DOC = ('<?xml version="1.0" encoding="{enc}"?>\n<!DOCTYPE taskset [<!ENTITY k "5.0">]>\n'
+           '<taskset>\n<task name="com" type="com"><params kp="&k;"/></task>\n</taskset>\n')
+
+
+@pytest.mark.parametrize("encoding", ["UTF-16", "UTF-32"])
+def test_custom_entities_are_not_expanded_in_any_encoding(icub, encoding):
+    """A UTF-16 or UTF-32 document got past the byte-level DOCTYPE guard and loaded
+    kp="&k;" as 5.0."""
+    data = DTD_DOC.format(enc=encoding).encode(encoding.lower())
+    with pytest.raises(TaskSetError, match="DOCTYPE declarations are not allowed"):
+        load_taskset(data, icub)
+
+
+@pytest.mark.parametrize("source", ["a\x00b.xml", "<taskset>\ud800</taskset>", "/dev/zero"])
+def test_add_taskset_gives_typed_errors_for_unreadable_sources(icub, source):
+    ctrl = WocraController(icub)
+    with pytest.raises(TaskSetError):
+        add_taskset(ctrl, source)
+    assert not ctrl.task_names
