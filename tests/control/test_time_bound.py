@@ -47,9 +47,32 @@ def test_a_spent_cycle_budget_gives_the_fallback_instead_of_a_retry(icub):
 
 def test_the_budget_leaves_good_cycles_alone(icub):
     icub.update(icub.home, np.zeros(icub.nv))
-    ctrl = icub_standing(icub, controller=HocraController, solver="daqp", cycle_budget=1e-6)
+    ctrl = icub_standing(icub, controller=HocraController, solver="quadprog",
+                         cycle_budget=1e-6)
     perturb_targets(ctrl, icub, np.random.default_rng(0))
     assert all(ctrl.compute().ok for _ in range(5))
+
+
+@pytest.mark.parametrize("controller", [WocraController, HocraController])
+def test_daqp_gets_the_budget_as_its_time_limit(icub, controller):
+    icub.update(icub.home, np.zeros(icub.nv))
+    ctrl = icub_standing(icub, controller=controller, solver="daqp", cycle_budget=0.5)
+    assert ctrl.solver.settings["time_limit"] == 0.5
+    assert ctrl.compute().ok
+    ctrl.cycle_budget = None
+    assert "time_limit" not in ctrl.solver.settings
+    assert ctrl.compute().ok
+
+
+def test_a_long_daqp_solve_stops_at_the_budget(icub):
+    """DAQP cycles for 0.05-0.1 s on the stiff far-away hand; with a 0.1 ms budget it stops
+    at its time limit and the cycle falls back at once."""
+    icub_standing(icub, solver="daqp", formulation="full").compute()  # kernels loaded
+    ctrl = _far_stiff_hand(icub, solver="daqp", cycle_budget=1e-4)
+    start = time.perf_counter()
+    result = ctrl.compute()
+    assert time.perf_counter() - start < 0.04
+    assert not result.ok and "time limit" in result.message and "cycle budget" in result.message
 
 
 @pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), "1"])

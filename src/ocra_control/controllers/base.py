@@ -165,8 +165,8 @@ class WholeBodyController(abc.ABC):
         self.screen_inequalities = bool(screen_inequalities)
         self.predict_active_set = bool(predict_active_set)
         self.solver_name = solver
-        self.solver = _get_solver(solver, self._solver_options, self.screen_inequalities,
-                                  self.predict_active_set)
+        self.solver = _get_solver(solver, self._backend_options(solver),
+                                  self.screen_inequalities, self.predict_active_set)
         self._accel_bounds = AccelerationBounds(model.na)
         self._tasks: dict[str, Task] = {}
         self._dirty = True
@@ -223,19 +223,26 @@ class WholeBodyController(abc.ABC):
     def cycle_budget(self) -> float | None:
         """Seconds a cycle may spend before no further method is tried (``None``: no
         bound). When the first answer of a cycle is rejected and the budget is spent, the
-        cycle returns the flagged fallback instead of retrying; each backend call is bounded
-        by its own iteration limit (``docs/formulation.md``, "Time bounds")."""
+        cycle returns the flagged fallback instead of retrying; DAQP gets it as its own
+        ``time_limit`` (per call); each backend call is bounded by its iteration limit (``docs/formulation.md``, "Time bounds")."""
         return self._budget
 
     @cycle_budget.setter
     def cycle_budget(self, value: float | None) -> None:
         if value is None:
+            changed = getattr(self, "_budget", None) is not None
             self._budget = None
+            if changed and getattr(self, "solver", None) is not None \
+                    and self.solver_name == "daqp":
+                self.set_solver(self.solver_name, **self._solver_options)
             return
         budget = _number(value, "cycle_budget")
         if not budget > 0.0:
             raise InvalidValueError(f"cycle_budget: expected seconds > 0 or None, got {value!r}")
+        changed = getattr(self, "_budget", None) != budget
         self._budget = budget
+        if changed and getattr(self, "solver", None) is not None and self.solver_name == "daqp":
+            self.set_solver(self.solver_name, **self._solver_options)  # its time limit
 
     # ================================================================== configuration
     @property
@@ -251,11 +258,21 @@ class WholeBodyController(abc.ABC):
 
     def set_solver(self, name: str, **options: Any) -> None:
         """Switch the QP backend by name (options as for :func:`ocra_optim.get_solver`)."""
-        self.solver = _get_solver(name, options, self.screen_inequalities,
-                                  self.predict_active_set)
+        solver = _get_solver(name, self._backend_options(name, options),
+                             self.screen_inequalities, self.predict_active_set)
+        self.solver = solver
         self.solver_name = name
         self._solver_options = dict(options)
         self._solvers_changed()
+
+    def _backend_options(self, name: str, options: Mapping[str, Any] | None = None
+                         ) -> dict[str, Any]:
+        """The adapter options for backend ``name``: the user's, plus DAQP's own time limit
+        from :attr:`cycle_budget` (unless given)."""
+        opts = dict(self._solver_options if options is None else options)
+        if name == "daqp" and self._budget is not None:
+            opts.setdefault("time_limit", self._budget)
+        return opts
 
     def _solvers_changed(self) -> None:  # noqa: B027 - an optional hook
         """Hook for subclasses that hold several solver instances."""

@@ -100,9 +100,12 @@ class CascadeController(TransitionsMixin, WholeBodyController):
                       ) -> PrioritizationStrategy:
         """A strategy on backend ``solver``, configured with the controller's options."""
 
-    def _strategy_options(self) -> dict[str, Any]:
-        opts = {"check_inputs": False}
-        opts.update(self._solver_options)
+    def _strategy_options(self, solver: str | None = None) -> dict[str, Any]:
+        """Options of a strategy on ``solver`` (default: the controller's backend; another
+        backend, the rescue's, gets none of the user's backend settings)."""
+        opts: dict[str, Any] = {"check_inputs": False}
+        if solver is None or solver == self.solver_name:
+            opts.update(self._backend_options(self.solver_name))
         return {
             "solver_options": opts, "rank_tol": self.rank_tol, "feas_tol": self.feas_tol,
             "fast_path": self._fast_path, "working_set": self._working_set,
@@ -249,7 +252,7 @@ class CascadeController(TransitionsMixin, WholeBodyController):
         def strategy(slot: int) -> PrioritizationStrategy:
             while len(rescue) <= slot:
                 rescue.append(self._new_strategy("quadprog", False,
-                                                 **self._strategy_options()))
+                                                 **self._strategy_options("quadprog")))
             rescue[slot].reset()
             return rescue[slot]
 
