@@ -67,6 +67,7 @@ def test_daqp_gets_the_budget_as_its_time_limit(icub, controller):
 def test_a_long_daqp_solve_stops_at_the_budget(icub):
     """DAQP cycles for 0.05-0.1 s on the stiff far-away hand; with a 0.1 ms budget it stops
     at its time limit and the cycle falls back at once."""
+    icub.update(icub.home, np.zeros(icub.nv))
     icub_standing(icub, solver="daqp", formulation="full").compute()  # kernels loaded
     ctrl = _far_stiff_hand(icub, solver="daqp", cycle_budget=1e-4)
     start = time.perf_counter()

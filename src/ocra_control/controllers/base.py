@@ -224,7 +224,8 @@ class WholeBodyController(abc.ABC):
         """Seconds a cycle may spend before no further method is tried (``None``: no
         bound). When the first answer of a cycle is rejected and the budget is spent, the
         cycle returns the flagged fallback instead of retrying; DAQP gets it as its own
-        ``time_limit`` (per call); each backend call is bounded by its iteration limit (``docs/formulation.md``, "Time bounds")."""
+        ``time_limit`` (per call); each backend call is bounded by its iteration limit
+        (``docs/formulation.md``, "Time bounds")."""
         return self._budget
 
     @cycle_budget.setter
