@@ -71,7 +71,7 @@ def _some_name(rng, ctrl) -> str:
 
 def _operation(rng, ctrl, model, k: int) -> None:
     """One random public call (good or bad arguments)."""
-    op = int(rng.integers(11))
+    op = int(rng.integers(13))
     name = _some_name(rng, ctrl)
     duration = float(rng.choice([0.0, 0.002, 0.005, 0.02]))
     if op == 0:
@@ -116,6 +116,10 @@ def _operation(rng, ctrl, model, k: int) -> None:
             task.set_desired(float(rng.choice([0.0, 5.0, 1e3, np.nan])))
         elif isinstance(task, Contact):
             task.mu = _number(rng, 0.3)
+    elif op == 11:
+        ctrl.formulation = str(rng.choice(["full", "reduced", "acc_force", "fast"]))
+    elif op == 12:
+        ctrl.set_solver(str(rng.choice(["quadprog", "daqp", "proxsuite", "nope"])))
 
 
 def _run_sequence(model, controller, seed: int, steps: int) -> dict[str, int]:

@@ -271,6 +271,9 @@ class WholeBodyController(abc.ABC):
         """The adapter options for backend ``name``: the user's, plus DAQP's own time limit
         from :attr:`cycle_budget` (unless given)."""
         opts = dict(self._solver_options if options is None else options)
+        if not isinstance(name, str):
+            raise InvalidValueError(f"solver: expected a backend name (a string), got "
+                                    f"{name!r:.80}")
         if name == "daqp" and self._budget is not None:
             opts.setdefault("time_limit", self._budget)
         return opts
