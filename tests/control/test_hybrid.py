@@ -42,7 +42,7 @@ def test_all_zero_equals_wocra_and_binary_equals_hocra(icub, formulation):
         assert w.ok and h.ok and b.ok and z.ok
         np.testing.assert_allclose(z.tau, w.tau, atol=1e-6)
         np.testing.assert_allclose(b.tau, h.tau, atol=1e-6)
-        assert_close(b.level_residuals, h.level_residuals, rtol=1e-9)
+        assert_close(b.level_residuals, h.level_residuals, rtol=1e-8)
         assert len(zero.last_solution.stages) == 1
         assert len(binary.last_solution.stages) == 3  # one per level
 

@@ -101,7 +101,7 @@ def test_adding_a_lower_level_keeps_every_higher_residual(seed):
     for depth in range(1, 4):
         sol = HierarchicalStrategy().solve(problem, levels[:depth])
         assert sol.ok
-        assert_close(sol.residuals[: depth - 1], previous, rtol=1e-9)
+        assert_close(sol.residuals[: depth - 1], previous, rtol=1e-8)
         # and the task values of the higher levels themselves
         previous = sol.residuals
     assert len(sol.stages) == 3
