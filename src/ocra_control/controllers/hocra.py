@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import abc
 import time
-from collections.abc import Hashable
+from collections.abc import Callable, Hashable
 from typing import Any
 
 import numpy as np
@@ -261,7 +261,8 @@ class CascadeController(TransitionsMixin, WholeBodyController):
         return x, out
 
     def _cascade(
-        self, problem: PrioritizedProblem, strategy_for: Any,
+        self, problem: PrioritizedProblem,
+        strategy_for: Callable[[int], PrioritizationStrategy],
     ) -> tuple[np.ndarray | None, dict[str, Any]]:
         """Solve every blended configuration with the strategies ``strategy_for(slot)``."""
         t1 = time.perf_counter()
