@@ -38,6 +38,7 @@ import numpy.typing as npt
 from ocra_utils import InvalidValueError, broadcast_vector
 
 from .contacts.base import Contact
+from .tasks.base import _gain
 
 __all__ = [
     "PROFILES",
@@ -59,6 +60,8 @@ _GRAVITY = 9.81
 
 
 def _duration(value: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InvalidValueError(f"duration: expected a finite number >= 0 [s], got {value!r:.80}")
     d = float(value)
     if not (math.isfinite(d) and d >= 0.0):
         raise InvalidValueError(f"duration: expected a finite number >= 0 [s], got {value!r}")
@@ -181,6 +184,8 @@ class TransitionManager:
 
     def __init__(self) -> None:
         self._running: dict[Hashable, Transition] = {}
+        #: why transitions were dropped during the last :meth:`advance` (cleared by each)
+        self.errors: list[str] = []
 
     def start(self, key: Hashable, transition: Transition) -> None:
         """Run ``transition`` under ``key``, replacing the one running there (left as is)."""
@@ -192,11 +197,17 @@ class TransitionManager:
 
     def advance(self, dt: float) -> None:
         """Advance every transition by ``dt`` seconds, in the order they were started."""
+        self.errors.clear()
         for key in list(self._running):
             transition = self._running.get(key)
             if transition is None:
                 continue
-            if transition.advance(dt) and self._running.get(key) is transition:
+            try:
+                done = transition.advance(dt)
+            except Exception as exc:  # a step that no longer applies must not stop the loop
+                done = True
+                self.errors.append(f"transition {key!r} dropped: {type(exc).__name__}: {exc}")
+            if done and self._running.get(key) is transition:
                 del self._running[key]
 
     def clear(self) -> None:
@@ -236,6 +247,9 @@ class TransitionsMixin:
         super()._before_cycle()  # type: ignore[misc]
         self.transitions.advance(self.dt)
 
+    def _cycle_notes(self) -> list[str]:
+        return super()._cycle_notes() + self.transitions.errors  # type: ignore[misc]
+
     def in_transition(self, name: str | None = None) -> bool:
         """Whether any transition runs (or one that concerns the task ``name``)."""
         keys = self.transitions.keys()
@@ -257,10 +271,8 @@ class TransitionsMixin:
             task.weight = weight
             return
         start = task.weight
-        end = broadcast_vector(np.asarray(weight, dtype=float), start.size,
+        end = broadcast_vector(_gain(weight, "weight", name), start.size,
                                f"task {name!r}: weight")
-        if np.any(~np.isfinite(end)) or np.any(end < 0):
-            raise InvalidValueError(f"task {name!r}: weight must be finite and >= 0")
 
         def apply(value: np.ndarray) -> None:
             task.weight = value

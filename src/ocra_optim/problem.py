@@ -12,9 +12,11 @@ controllers fill them in place every cycle); solvers only read them.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from ocra_utils import ShapeError
 
@@ -122,6 +124,24 @@ class QPProblem:
         return worst
 
 
+    def relative_violation(self, x: np.ndarray) -> float:
+        """Largest violation of any constraint at ``x``, relative to the row's magnitudes.
+
+        Row by row, the violation is divided by ``1 + |b_i| + sum_j |a_ij x_j|`` (for
+        ``l <= C x <= u``: ``1 + sum_j |c_ij x_j|``; for a bound: ``1 + |x_i|``), the size of
+        the terms whose rounding the row carries: a row of forces of 300 N met to 1e-12 N
+        reads 3e-15, as does a row of 0.1 rad/s^2 met to 1e-16. ``inf`` when ``x`` or the
+        data hold NaN or inf where it matters (a non-finite answer never passes).
+        This is the quantity the controllers compare with their hard-constraint tolerance
+        (``docs/conventions.md``).
+        """
+        none = _EMPTY
+        worst = _relative_violation(
+            self.A, self.b, self.C, self.l, self.u,
+            none if self.lb is None else self.lb, none if self.ub is None else self.ub, x)
+        return worst if worst == worst else math.inf
+
+
 def _amax(a: np.ndarray) -> float:
     """``a.max()`` as a float, NaN if ``a`` holds one (argmax is much cheaper than max)."""
     return a.item(a.argmax())
@@ -132,3 +152,51 @@ def _worse(worst: float, value: float) -> float:
     if value != value or worst != worst:
         return float("nan")
     return value if value > worst else worst
+
+
+_EMPTY = np.zeros(0)
+
+
+@njit(cache=True, fastmath={"reassoc", "contract"})  # reductions vectorised, NaN kept
+def _relative_violation(A: np.ndarray, b: np.ndarray, C: np.ndarray, l: np.ndarray,
+                        u: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.ndarray) -> float:
+    """:meth:`QPProblem.relative_violation` in one pass over the rows (NaN propagates)."""
+    worst = 0.0
+    n = x.shape[0]
+    for i in range(A.shape[0]):
+        s = 0.0
+        mag = 1.0 + abs(b[i])
+        for j in range(n):
+            t = A[i, j] * x[j]
+            s += t
+            mag += abs(t)
+        v = abs(s - b[i]) / mag
+        if not v <= worst:
+            worst = v  # NaN sticks: nothing is > NaN ... and NaN is not <= worst
+            if v != v:
+                return v
+    for i in range(C.shape[0]):
+        s = 0.0
+        mag = 1.0
+        for j in range(n):
+            t = C[i, j] * x[j]
+            s += t
+            mag += abs(t)
+        v = max(l[i] - s, s - u[i]) / mag
+        if s != s or l[i] != l[i] or u[i] != u[i]:
+            return math.nan
+        if v > worst:
+            worst = v
+    for i in range(lb.shape[0]):
+        v = (lb[i] - x[i]) / (1.0 + abs(x[i]))
+        if not v <= worst:
+            if v != v:
+                return math.nan
+            worst = v
+    for i in range(ub.shape[0]):
+        v = (x[i] - ub[i]) / (1.0 + abs(x[i]))
+        if not v <= worst:
+            if v != v:
+                return math.nan
+            worst = v
+    return worst

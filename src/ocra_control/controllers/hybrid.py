@@ -49,6 +49,9 @@ Pair = tuple[str, str]
 
 
 def _coefficient(value: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InvalidValueError(f"priority coefficient: expected a number in [0, 1], got "
+                                f"{value!r:.80}")
     a = float(value)
     if not (0.0 <= a <= 1.0):
         raise InvalidValueError(f"priority coefficient: expected a number in [0, 1], got {value!r}")
@@ -76,9 +79,9 @@ class HybridController(CascadeController):
         self._alpha_live: np.ndarray | None = None
         super().__init__(model, **kwargs)
 
-    def _new_strategy(self, **options: Any) -> PrioritizationStrategy:
-        return GeneralizedHierarchicalStrategy(self.solver_name, predict=self.predict_active_set,
-                                               **options)
+    def _new_strategy(self, solver: str, predict: bool, **options: Any
+                      ) -> PrioritizationStrategy:
+        return GeneralizedHierarchicalStrategy(solver, predict=predict, **options)
 
     # ================================================================== order, coefficients
     def _sync_order(self) -> list[str]:
@@ -153,7 +156,8 @@ class HybridController(CascadeController):
         return f"level{task.level}" if task is not None else label
 
     def _solve_config(
-        self, slot: int, problem: PrioritizedProblem, config: Hashable | None
+        self, strategy: PrioritizationStrategy, problem: PrioritizedProblem,
+        config: Hashable | None,
     ) -> PrioritizedSolution:
         if config is None:
             names = [t.name for t in self._terms]
@@ -173,7 +177,6 @@ class HybridController(CascadeController):
                 return 1.0 if li < lj else 0.0
 
             alpha = self._matrix(names, dict(overrides), default)
-        strategy = self._strategy_for_slot(slot)
         return strategy.solve(problem, [self._term_rows[n] for n in names], alpha,  # type: ignore[call-arg, attr-defined]
                               labels=names, validate=False)
 
@@ -290,7 +293,14 @@ class HybridController(CascadeController):
         Returns None when a condition cannot be met by changing ``m``'s coefficients (a
         fractional coefficient between other tasks).
         """
+        self.get_task(m)
         order = self._sync_order()[:]
+        if not isinstance(new_order, list) or sorted(map(str, new_order)) != sorted(order):
+            raise InvalidValueError(f"plan_move: expected new_order to be a list of every "
+                                    f"task's name ({len(order)}), got {new_order!r:.80}")
+        if not callable(final):
+            raise InvalidValueError(f"plan_move: expected final to be a function of a pair "
+                                    f"of names, got {final!r:.80}")
         value = self._pairs_of(m)
 
         def get(pair: Pair) -> float:
@@ -392,9 +402,11 @@ class HybridController(CascadeController):
     def _swap(self, m: str, a: str, b: str) -> None:
         """Swap adjacent tasks ``a`` (first) and ``b``; keep the order sorted by level."""
         order = self._sync_order()
+        if a not in order or b not in order:
+            return  # removed on the way
         i = order.index(a)
-        if order[i + 1] != b:
-            return  # the tasks changed on the way; the next layout sorts it out
+        if i + 1 >= len(order) or order[i + 1] != b:
+            return  # the tasks changed on the way (another move); the next layout sorts it out
         self._overrides.pop((a, b), None)
         order[i], order[i + 1] = b, a
         self._overrides[(b, a)] = 0.0
