@@ -98,21 +98,14 @@ def _g(value: float) -> str:
 
 
 def _notes(spec: TaskSpec) -> str:
-    out = []
-    if spec.is_contact:
-        if spec.type == "planarcontact":
-            out.append(f"{len(spec.points)} points")
-        out.append(f"mu {_g(spec.mu)}")
-        out.append("hard" if spec.hard and spec.no_motion else
-                   "soft" if spec.no_motion else "no no-motion")
-    if spec.type in ("cartesian", "pose", "com") and spec.axes != "xyz":
-        out.append(f"axes {spec.axes}")
+    desc = spec.description
+    out = list(desc.notes(spec)) if desc.notes is not None else []
     if spec.weights is not None:
         out.append("per-row weights")
     has_target = any(getattr(spec, f) is not None for f in (
         "desired_position", "desired_orientation", "desired_posture", "desired_torque",
-        "desired_wrench"))
-    if spec.type not in ("pointcontact", "planarcontact"):
+        "desired_wrench")) or any(k.startswith("desired") for k in spec.extra)
+    if desc.desired.fields:
         out.append("target" if has_target else "holds")
     if not spec.active:
         out.append("inactive")
@@ -126,7 +119,7 @@ def spec_table(specs: Sequence[TaskSpec]) -> str:
     head = ("name", "type", "frame", "level", "weight", "kp", "kd", "notes")
     rows = [head]
     for s in specs:
-        rows.append((s.name, s.type, s.target(), str(s.level), _g(s.weight), _g(s.kp),
+        rows.append((s.name, s.type, s.label(), str(s.level), _g(s.weight), _g(s.kp),
                      _g(s.kd), _notes(s)))
     widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
     lines = []

@@ -504,11 +504,16 @@ class XmlSchema:
 
     Args:
         path: the ``.xsd`` file (no namespace, named types referenced with ``type="name"``).
+        text: the XSD's text, when it is generated rather than read from ``path`` (``path``
+            then only names it).
     """
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, *, text: bytes | None = None) -> None:
         self.path = Path(path)
-        doc = etree.parse(str(self.path), _parser())
+        if text is None:
+            doc = etree.parse(str(self.path), _parser())
+        else:
+            doc = etree.ElementTree(etree.fromstring(text, _parser()))
         self.schema = etree.XMLSchema(doc)
         xsd = doc.getroot()
         self._complex = {t.get("name"): t for t in xsd.findall(f"{_XS}complexType")}

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import abc
 import math
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -264,3 +264,56 @@ class Contact(Task):
             points=self.point_offsets().tolist(),
         )
         return out
+
+
+# ====================================================================== description helpers
+#: ``<params>`` attributes of every contact type, with their XSD types.
+CONTACT_PARAMS = {
+    "kp": "nonNegative", "kd": "nonNegative", "mu": "positive", "margin": "nonNegative",
+    "minNormalForce": "nonNegative", "maxNormalForce": "nonNegative", "hard": "xs:boolean",
+    "noMotion": "xs:boolean", "normal": "normalAxis",
+}
+
+
+def contact_fields(task: Contact) -> dict[str, Any]:
+    """The spec fields every contact has (frame, friction, force bounds, no-motion)."""
+    from ..tasks.description import scalar
+
+    return {"frame": task.frame, "mu": float(task.mu),
+            "min_normal_force": float(task.min_normal_force),
+            "max_normal_force": float(task.max_normal_force), "hard": bool(task.hard),
+            "no_motion": bool(task.no_motion),
+            "kp": scalar(task.motion.kp, "kp", task.name),
+            "kd": scalar(task.motion.kd, "kd", task.name)}
+
+
+def contact_kwargs(spec: Any) -> dict[str, Any]:
+    """The constructor keywords every contact takes, from a spec."""
+    from ..tasks.description import common_kwargs, servo_kwargs
+
+    return {"mu": spec.mu, "min_normal_force": spec.min_normal_force,
+            "max_normal_force": spec.max_normal_force,
+            "no_motion": spec.no_motion, "hard": spec.hard,
+            **servo_kwargs(spec), **common_kwargs(spec)}
+
+
+def write_contact_params(spec: Any, w: Any, *, write_hard: bool) -> None:
+    """The ``<params>`` of a contact (``w`` the dumper's task writer)."""
+    p, num = w.params, w.num
+    p["mu"] = num(spec.mu)
+    if spec.min_normal_force:
+        p["minNormalForce"] = num(spec.min_normal_force)
+    if math.isfinite(spec.max_normal_force):
+        p["maxNormalForce"] = num(spec.max_normal_force)
+    if write_hard or not spec.hard:
+        p["hard"] = "true" if spec.hard else "false"
+    if not spec.no_motion:
+        p["noMotion"] = "false"
+
+
+def contact_notes(spec: Any) -> list[str]:
+    """Words for ``ocra-taskset check``: friction and no-motion."""
+    out = [f"mu {spec.mu:.4g}"]
+    out.append("hard" if spec.hard and spec.no_motion else
+               "soft" if spec.no_motion else "no no-motion")
+    return out

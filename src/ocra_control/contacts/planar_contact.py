@@ -13,7 +13,7 @@ Point Jacobians, with ``r_i = R p_i`` the world offset of point ``p_i``::
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -21,9 +21,17 @@ from numba import njit
 
 from ocra_utils import InvalidValueError, ShapeError
 
+from ..tasks import description as _d
 from ..tasks.base import MotionTask
 from ..tasks.pose import PoseTask
-from .base import Contact
+from .base import (
+    CONTACT_PARAMS,
+    Contact,
+    contact_fields,
+    contact_kwargs,
+    contact_notes,
+    write_contact_params,
+)
 
 __all__ = ["PlanarContact", "rectangle_corners"]
 
@@ -149,3 +157,73 @@ def _planar_rows(
             for c in range(3):
                 F[5 * k + a, b + c] = (pyramid[a, 0] * R[c, 0] + pyramid[a, 1] * R[c, 1]
                                        + pyramid[a, 2] * R[c, 2])
+
+
+# ====================================================================== description
+def _read(r: Any) -> None:
+    normal = r.contact_common()
+    r.read_segment()
+    offsets = r.children.get("offset", [])
+    points = []
+    for el in offsets:
+        got = r.pose(el, position=True, rotation=True,
+                     what="a contact point x y z in the segment [m]")
+        if got is None:
+            continue
+        p, q = got
+        q = q if q is not None else (1.0, 0.0, 0.0, 0.0)
+        if normal == "-z":
+            q = r.flip(q)
+        z = _d.spec_rotation(q)[:, 2]
+        if abs(z[2] - 1.0) > 1e-6:
+            r.error(el, (
+                f"the contact frame of point {len(points) + 1} of {r.what} has its normal "
+                f"along {' '.join(f'{v:g}' for v in np.round(z, 4))} in the segment; "
+                "expected the segment's z axis (a planarcontact's normal is the +z axis of its "
+                "segment; use pointcontact tasks for other normals)"
+            ))
+            continue
+        points.append(tuple(float(c) for c in p))
+    if not offsets and "frame" in r.fields:
+        corners = r.ctx.model.contact_corners(r.fields["frame"])
+        if corners is not None:
+            points = [tuple(float(c) for c in row) for row in np.asarray(corners)]
+        else:
+            r.error(None, (
+                f"{r.what} has no contact point; expected one <offset x=\"..\" y=\"..\" "
+                f"z=\"..\"/> per point (robot '{r.ctx.model.name}' declares no corners for "
+                f"'{r.fields['frame']}')"
+            ))
+    if points:
+        r.fields["points"] = tuple(points)
+    r.read_weights(6, "no-motion row (3 linear, 3 angular)")
+
+
+def _build(spec: Any, ctx: _d.BuildContext) -> PlanarContact:
+    return PlanarContact(spec.name, spec.frame, np.array(spec.points, dtype=float),
+                         **contact_kwargs(spec))
+
+
+def _to_spec(task: PlanarContact) -> dict[str, Any]:
+    return {**contact_fields(task),
+            "points": tuple(tuple(float(c) for c in p) for p in task.points)}
+
+
+def _write(spec: Any, w: Any) -> None:
+    write_contact_params(spec, w, write_hard=False)
+    for p in spec.points:
+        w.sub("offset", **dict(zip(("x", "y", "z"), (w.num(c) for c in p), strict=True)))
+
+
+DESCRIPTION = _d.register_task_type(_d.TaskType(
+    name="planarcontact", classes=(PlanarContact,), kind="contact", aliases=("contactset",),
+    legacy=("contactsettaskmanager",), params=dict(CONTACT_PARAMS),
+    elements={"segment": "name", "offset": "poseVector", "weights": "numberList"},
+    repeatable=frozenset({"offset"}),
+    read=_read, build=_build, to_spec=_to_spec, write=_write,
+    desired=_d.DesiredForm((), doc="none: a contact holds (no-motion) its frame"),
+    label=lambda spec: spec.frame,
+    notes=lambda spec: [f"{len(spec.points)} points", *contact_notes(spec)],
+    default_kp=0.0, default_weight=1e4,
+    doc="a flat contact of several points of one frame (a sole)", rank=7,
+))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -10,10 +10,18 @@ import pinocchio as pin
 
 from ocra_utils import as_vector
 
+from ..tasks import description as _d
 from ..tasks._geometry import point_terms
 from ..tasks.base import MotionTask
 from ..tasks.position import PositionTask
-from .base import Contact
+from .base import (
+    CONTACT_PARAMS,
+    Contact,
+    contact_fields,
+    contact_kwargs,
+    contact_notes,
+    write_contact_params,
+)
 
 __all__ = ["PointContact"]
 
@@ -65,3 +73,48 @@ class PointContact(Contact):
         out = super().describe()
         out["offset"] = self.offset.tolist()
         return out
+
+
+# ====================================================================== description
+def _read(r: Any) -> None:
+    normal = r.contact_common()
+    r.read_segment()
+    q = (1.0, 0.0, 0.0, 0.0)
+    for el in r.children.get("offset", [])[:1]:
+        got = r.pose(el, position=True, rotation=True,
+                     what="x y z [qw qx qy qz] of the contact frame in the segment [m]")
+        if got is not None:
+            r.fields["offset"] = tuple(float(c) for c in got[0])
+            if got[1] is not None:
+                q = got[1]
+    if normal == "-z":
+        q = r.flip(q)
+    r.fields["offset_orientation"] = q
+    r.read_weights(3, "no-motion row (x y z)")
+
+
+def _build(spec: Any, ctx: _d.BuildContext) -> PointContact:
+    return PointContact(spec.name, spec.frame, offset=_d.spec_offset(spec),
+                        **contact_kwargs(spec))
+
+
+def _to_spec(task: PointContact) -> dict[str, Any]:
+    return {**contact_fields(task), "offset": tuple(float(c) for c in task.offset),
+            "offset_orientation": _d.matrix_wxyz(task.offset_rotation)}
+
+
+def _write(spec: Any, w: Any) -> None:
+    write_contact_params(spec, w, write_hard=True)
+    w.params["normal"] = "+z"
+    w.offset()
+
+
+DESCRIPTION = _d.register_task_type(_d.TaskType(
+    name="pointcontact", classes=(PointContact,), kind="contact",
+    legacy=("contacttaskmanager",), params=dict(CONTACT_PARAMS),
+    elements={"segment": "name", "offset": "poseVector", "weights": "numberList"},
+    read=_read, build=_build, to_spec=_to_spec, write=_write,
+    desired=_d.DesiredForm((), doc="none: a contact holds (no-motion) its point"),
+    label=lambda spec: spec.frame, notes=contact_notes, default_kp=0.0, default_weight=1e4,
+    doc="a point contact with a friction cone", rank=6,
+))

@@ -9,13 +9,14 @@ Residual over the selected axes ``k``::
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
 
 from ocra_utils import as_vector
 
+from . import description as _d
 from ._geometry import axes_name, parse_axes
 from .base import MotionTask
 
@@ -98,3 +99,42 @@ class CoMTask(MotionTask):
         out = super().describe()
         out["axes"] = axes_name(self.axes)
         return out
+
+
+# ====================================================================== description
+def _read(r: Any) -> None:
+    for el in r.children.get("desired", [])[:1]:
+        got = r.pose(el, position=True, rotation=False, what="a world CoM position x y z [m]")
+        if got is not None:
+            r.fields["desired_position"] = tuple(float(c) for c in got[0])
+    r.read_weights(len(r.fields.get("axes", "xyz")), "axis")
+
+
+def _build(spec: Any, ctx: _d.BuildContext) -> CoMTask:
+    task = CoMTask(spec.name, axes=spec.axes, **_d.servo_kwargs(spec), **_d.common_kwargs(spec))
+    if spec.desired_position is not None:
+        task.set_desired(spec.desired_position)
+    return task
+
+
+def _to_spec(task: CoMTask) -> dict[str, Any]:
+    return {**_d.servo_fields(task), "axes": axes_name(task.axes),
+            "desired_position": _d.vec(task.desired_position)}
+
+
+def _write(spec: Any, w: Any) -> None:
+    w.axes()
+    w.desired_pose(position=spec.desired_position)
+
+
+DESCRIPTION = _d.register_task_type(_d.TaskType(
+    name="com", classes=(CoMTask,), kind="motion", legacy=("comtaskmanager",),
+    params={**_d.SERVO_PARAMS, "axes": "axes"},
+    elements={"desired": "poseVector", "weights": "numberList"},
+    read=_read, build=_build, to_spec=_to_spec, write=_write,
+    desired=_d.DesiredForm((_d.POSITION,), _d.LINEAR_RATE, _d.LINEAR_ACC,
+                           "world position of the centre of mass [m]"),
+    label=lambda spec: "CoM",
+    notes=lambda spec: [f"axes {spec.axes}"] if spec.axes != "xyz" else [],
+    doc="position of the centre of mass along world axes", rank=3,
+))

@@ -13,13 +13,14 @@ sensor); without a measurement the servo is open-loop (``w* = w_ref``).
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
 
 from ocra_utils import InvalidValueError, as_vector
 
+from . import description as _d
 from ._geometry import skew
 from .base import Task
 
@@ -155,3 +156,78 @@ class ContactForceTask(Task):
         out = super().describe()
         out["contact"] = self.contact.name
         return out
+
+
+# ====================================================================== description
+_ALL = ("fx", "fy", "fz", "tx", "ty", "tz")
+
+
+def _read(r: Any) -> None:
+    els = r.children.get("contact")
+    if not els:
+        r.error(None, f"{r.what} has no <contact>; expected <contact>NAME</contact> naming a "
+                "contact task of the file")
+    else:
+        r.fields["contact"] = (els[0].text or "").strip()
+    r.contact_line = els[0].sourceline if els else r.el.sourceline
+    for el in r.children.get("desired", [])[:1]:
+        if el.attrib:
+            r.error(el, "<desired> of a force task takes the wrench as text; expected 6 values "
+                    "fx fy fz tx ty tz [N, Nm]")
+            continue
+        values = r.text_values(el)
+        if values is None:
+            continue
+        if len(values) != 6:
+            r.error(el, f"<desired> of {r.what} has {len(values)} values; expected 6 (fx fy "
+                    "fz tx ty tz [N, Nm], world-aligned)")
+            continue
+        r.fields["desired_wrench"] = tuple(values)
+    n = len(str(r.fields.get("components", "fx fy fz")).split())
+    r.read_weights(n, "component")
+
+
+def _build(spec: Any, ctx: _d.BuildContext) -> ContactForceTask:
+    contact = ctx.contacts.get(spec.contact or "")
+    if contact is None:
+        raise _d.SpecError(
+            f"force task {spec.name!r}: contact {spec.contact!r} is neither in the task set "
+            "nor in the controller; expected the name of a contact task"
+        )
+    task = ContactForceTask(spec.name, contact, components=spec.components, kp=spec.kp,
+                            ki=spec.ki, dt=ctx.dt, **_d.common_kwargs(spec))
+    if spec.desired_wrench is not None:
+        task.set_desired(spec.desired_wrench)
+    return task
+
+
+def _to_spec(task: ContactForceTask) -> dict[str, Any]:
+    w = task.desired_wrench
+    return {"contact": task.contact.name, "kp": float(task.kp), "ki": float(task.ki),
+            "components": " ".join(_ALL[i] for i in task.components),
+            "desired_wrench": None if not np.any(w) else _d.vec(w)}
+
+
+def _write(spec: Any, w: Any) -> None:
+    w.params["kp"] = w.num(spec.kp)
+    if spec.ki:
+        w.params["ki"] = w.num(spec.ki)
+    w.params["components"] = spec.components
+    if spec.contact is not None:
+        w.sub("contact", spec.contact)
+    if spec.desired_wrench is not None:
+        w.sub("desired", w.nums(spec.desired_wrench))
+
+
+DESCRIPTION = _d.register_task_type(_d.TaskType(
+    name="force", classes=(ContactForceTask,), kind="force", aliases=("wrench",),
+    params={"kp": "nonNegative", "ki": "nonNegative", "components": "componentList"},
+    elements={"contact": "name", "desired": "poseVector", "weights": "numberList"},
+    read=_read, build=_build, to_spec=_to_spec, write=_write,
+    desired=_d.DesiredForm(
+        (_d.DesiredField("wrench", (6,), "N, Nm",
+                         "[fx fy fz tx ty tz] at the contact frame origin, world-aligned"),),
+        doc="the total wrench of a contact"),
+    label=lambda spec: f"contact {spec.contact}", default_kp=0.0, needs_contact=True,
+    doc="the wrench of a contact (PI servo)", rank=9,
+))

@@ -6,13 +6,14 @@ the world-frame rotation vector from the current orientation to the desired one.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
 
 from ocra_utils import as_floats
 
+from . import description as _d
 from ._geometry import rotation_error
 from .frame_task import FrameTask, as_rotation
 
@@ -87,3 +88,42 @@ class OrientationTask(FrameTask):
         self.drift[:] = c.drift[3:]
         rotation_error(self._R_des, R, self.e)
         np.subtract(self._w_des, c.velocity[3:], out=self.de)
+
+
+# ====================================================================== description
+def _read(r: Any) -> None:
+    r.frame_task(position=False, rotation=True, rows=3)
+
+
+def _build(spec: Any, ctx: _d.BuildContext) -> OrientationTask:
+    task = OrientationTask(spec.name, spec.frame, offset=_d.spec_offset(spec),
+                           **_d.servo_kwargs(spec), **_d.common_kwargs(spec))
+    if spec.desired_orientation is not None:
+        task.set_desired(_d.spec_rotation(spec.desired_orientation))
+    return task
+
+
+def _to_spec(task: OrientationTask) -> dict[str, Any]:
+    R = task.desired_orientation
+    return {**_d.servo_fields(task), **_d.frame_fields(task),
+            "desired_orientation": None if R is None else _d.matrix_wxyz(R)}
+
+
+def _write(spec: Any, w: Any) -> None:
+    w.offset()
+    w.desired_pose(orientation=spec.desired_orientation)
+
+
+DESCRIPTION = _d.register_task_type(_d.TaskType(
+    name="orientation", classes=(OrientationTask,), kind="motion",
+    legacy=("segorientationtaskmanager",), params=dict(_d.SERVO_PARAMS),
+    elements={"segment": "name", "offset": "poseVector", "desired": "poseVector",
+              "weights": "numberList"},
+    read=_read, build=_build, to_spec=_to_spec, write=_write,
+    desired=_d.DesiredForm(
+        (_d.ORIENTATION,),
+        _d.DesiredField("velocity", (3,), "rad/s", "world-aligned angular velocity"),
+        _d.DesiredField("acceleration", (3,), "rad/s^2", "world-aligned"),
+        "world orientation of the frame"),
+    label=lambda spec: spec.frame, doc="orientation of a frame", rank=2,
+))

@@ -5,7 +5,7 @@ Rows ``[linear; angular]``, world-aligned; error ``[p_des - p; log(R_des R^T)]``
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -13,6 +13,7 @@ import pinocchio as pin
 
 from ocra_utils import ShapeError, as_vector
 
+from . import description as _d
 from ._geometry import axes_name, parse_axes, point_terms, rotation_error
 from .frame_task import FrameTask, as_rotation
 
@@ -104,3 +105,53 @@ class PoseTask(FrameTask):
         out = super().describe()
         out["axes"] = axes_name(self.axes)
         return out
+
+
+# ====================================================================== description
+def _read(r: Any) -> None:
+    r.frame_task(position=True, rotation=True, rows=len(r.fields.get("axes", "xyz")) + 3)
+
+
+def _build(spec: Any, ctx: _d.BuildContext) -> PoseTask:
+    task = PoseTask(spec.name, spec.frame, offset=_d.spec_offset(spec), axes=spec.axes,
+                    **_d.servo_kwargs(spec), **_d.common_kwargs(spec))
+    if (spec.desired_position is None) != (spec.desired_orientation is None):
+        raise _d.SpecError(
+            f"pose task {spec.name!r}: a desired pose needs both desired_position and "
+            "desired_orientation; expected both or neither"
+        )
+    if spec.desired_position is not None:
+        task.set_desired(pin.SE3(_d.spec_rotation(spec.desired_orientation),
+                                 np.array(spec.desired_position, dtype=float)))
+    return task
+
+
+def _to_spec(task: PoseTask) -> dict[str, Any]:
+    out = {**_d.servo_fields(task), **_d.frame_fields(task), "axes": axes_name(task.axes)}
+    pose = task.desired_pose
+    if pose is not None:
+        out["desired_position"] = _d.vec(pose.translation)
+        out["desired_orientation"] = _d.matrix_wxyz(pose.rotation)
+    return out
+
+
+def _write(spec: Any, w: Any) -> None:
+    w.axes()
+    w.offset()
+    w.desired_pose(position=spec.desired_position, orientation=spec.desired_orientation)
+
+
+DESCRIPTION = _d.register_task_type(_d.TaskType(
+    name="pose", classes=(PoseTask,), kind="motion", legacy=("segposetaskmanager",),
+    params={**_d.SERVO_PARAMS, "axes": "axes"},
+    elements={"segment": "name", "offset": "poseVector", "desired": "poseVector",
+              "weights": "numberList"},
+    read=_read, build=_build, to_spec=_to_spec, write=_write,
+    desired=_d.DesiredForm(
+        (_d.DesiredField("pose", (4, 4), "m", "world frame: a homogeneous transform (or a "
+                         "pinocchio.SE3)"),),
+        _d.TWIST, _d.SPATIAL_ACC, "world pose of the frame (position [m] and orientation)"),
+    label=lambda spec: spec.frame,
+    notes=lambda spec: [f"axes {spec.axes}"] if spec.axes != "xyz" else [],
+    doc="pose of a frame (position along world axes and orientation)", rank=1,
+))

@@ -6,7 +6,7 @@ accelerations of ``p`` along the selected axes [m/s^2]; error ``e = p_des - p``.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -15,6 +15,22 @@ import pinocchio as pin
 from ocra_utils import as_floats, as_vector
 
 from ._geometry import axes_name, parse_axes, point_terms
+from .description import (
+    LINEAR_ACC,
+    LINEAR_RATE,
+    POSITION,
+    SERVO_PARAMS,
+    BuildContext,
+    DesiredForm,
+    TaskType,
+    common_kwargs,
+    frame_fields,
+    register_task_type,
+    servo_fields,
+    servo_kwargs,
+    spec_offset,
+    vec,
+)
 from .frame_task import FrameTask
 
 if TYPE_CHECKING:
@@ -107,3 +123,42 @@ class PositionTask(FrameTask):
         out = super().describe()
         out["axes"] = axes_name(self.axes)
         return out
+
+
+# ====================================================================== description
+def _read(r: Any) -> None:
+    r.frame_task(position=True, rotation=False, rows=len(r.fields.get("axes", "xyz")))
+
+
+def _build(spec: Any, ctx: BuildContext) -> PositionTask:
+    task = PositionTask(spec.name, spec.frame, offset=spec_offset(spec), axes=spec.axes,
+                        **servo_kwargs(spec), **common_kwargs(spec))
+    if spec.desired_position is not None:
+        task.set_desired(spec.desired_position)
+    return task
+
+
+def _to_spec(task: PositionTask) -> dict[str, Any]:
+    return {**servo_fields(task), **frame_fields(task), "axes": axes_name(task.axes),
+            "desired_position": vec(task.desired_position)}
+
+
+def _write(spec: Any, w: Any) -> None:
+    w.axes()
+    w.offset()
+    w.desired_pose(position=spec.desired_position)
+
+
+DESCRIPTION = register_task_type(TaskType(
+    name="cartesian", classes=(PositionTask,), kind="motion",
+    legacy=("segcartesiantaskmanager",),
+    params={**SERVO_PARAMS, "axes": "axes"},
+    elements={"segment": "name", "offset": "poseVector", "desired": "poseVector",
+              "weights": "numberList"},
+    read=_read, build=_build, to_spec=_to_spec, write=_write,
+    desired=DesiredForm((POSITION,), LINEAR_RATE, LINEAR_ACC,
+                        "world position of the point [m] (its selected axes are servoed)"),
+    label=lambda spec: spec.frame, notes=lambda spec: (
+        [f"axes {spec.axes}"] if spec.axes != "xyz" else []),
+    doc="position of a point of a frame along world axes", rank=0,
+))

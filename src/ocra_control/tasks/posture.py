@@ -10,7 +10,7 @@ The Jacobian is a constant selection, the drift is zero.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -18,6 +18,7 @@ from numba import njit
 
 from ocra_utils import DuplicateNameError, ModelError, as_floats, as_vector
 
+from . import description as _d
 from .base import MotionTask
 
 if TYPE_CHECKING:
@@ -175,3 +176,105 @@ def _posture_servo(
         e[k] = ek
         de[k] = dk
         r[k] = a_ref[k] + kp * ek + kd * dk
+
+
+# ====================================================================== description
+def posture_target(spec: Any, model: RobotModel, joints: list[str]) -> np.ndarray | None:
+    """Desired joint positions of a spec; ``None`` entries hold the joint's current (or home)
+    value."""
+    if spec.desired_posture is None:
+        return None
+    values = list(spec.desired_posture)
+    if len(values) != len(joints):
+        raise _d.SpecError(
+            f"task {spec.name!r}: desired_posture has {len(values)} values; expected "
+            f"{len(joints)} (one per joint)"
+        )
+    if any(v is None for v in values):
+        q = model.q if model.updated else model.home
+        for i, v in enumerate(values):
+            if v is None:
+                values[i] = float(q[model.q_index(joints[i])])
+    return np.array(values, dtype=float)
+
+
+def _read_full(r: Any) -> None:
+    joints = list(r.ctx.joint_names)
+    entries = r.joint_entries()
+    seen: dict[str, int] = {}
+    for el, name in entries:
+        if name is None:
+            continue
+        if name in seen:
+            r.error(el, f"joint '{name}' appears twice in task '{r.name}' (also on "
+                    f"line {seen[name]}); expected each joint once")
+        seen[name] = el.sourceline
+    r.posture(joints, entries)
+
+
+def _read_partial(r: Any) -> None:
+    got = r.selected_joints(required=True)
+    if got is None:
+        return
+    joints, entries = got
+    if joints:
+        r.fields["joints"] = tuple(joints)
+    r.posture(joints, entries)
+
+
+def _build_full(spec: Any, ctx: _d.BuildContext) -> FullPostureTask:
+    task = FullPostureTask(spec.name, **_d.servo_kwargs(spec), **_d.common_kwargs(spec))
+    target = posture_target(spec, ctx.model, list(ctx.model.joint_names))
+    if target is not None:
+        task.set_desired(target)
+    return task
+
+
+def _build_partial(spec: Any, ctx: _d.BuildContext) -> PartialPostureTask:
+    joints = list(spec.joints or ())
+    task = PartialPostureTask(spec.name, joints, **_d.servo_kwargs(spec),
+                              **_d.common_kwargs(spec))
+    target = posture_target(spec, ctx.model, joints)
+    if target is not None:
+        task.set_desired(target)
+    return task
+
+
+def _to_spec_full(task: _PostureTask) -> dict[str, Any]:
+    return {**_d.servo_fields(task), "desired_posture": _d.vec(task.desired_q)}
+
+
+def _to_spec_partial(task: PartialPostureTask) -> dict[str, Any]:
+    return {**_to_spec_full(task), "joints": tuple(task.joints)}
+
+
+def _write(spec: Any, w: Any) -> None:
+    w.joint_values(spec.desired_posture, spec.joints)
+
+
+_POSTURE_FORM = _d.DesiredForm(
+    (_d.DesiredField("q", ("n",), "rad or m", "one per joint of the task, in its order"),),
+    _d.DesiredField("v", ("n",), "rad/s or m/s"),
+    _d.DesiredField("a", ("n",), "rad/s^2 or m/s^2"),
+    "joint positions of the task's joints",
+)
+
+
+FULL_DESCRIPTION = _d.register_task_type(_d.TaskType(
+    name="fullposture", classes=(FullPostureTask,), kind="motion",
+    legacy=("fullposturetaskmanager",), params=dict(_d.SERVO_PARAMS),
+    elements={"desired": "poseVector", "joints": "jointsType", "weights": "numberList"},
+    read=_read_full, build=_build_full, to_spec=_to_spec_full, write=_write,
+    desired=_POSTURE_FORM, label=lambda spec: "all joints",
+    doc="posture of every actuated joint", rank=4,
+))
+
+PARTIAL_DESCRIPTION = _d.register_task_type(_d.TaskType(
+    name="partialposture", classes=(PartialPostureTask,), kind="motion",
+    legacy=("partialposturetaskmanager",), params=dict(_d.SERVO_PARAMS),
+    elements={"desired": "poseVector", "joints": "jointsType", "jointIndexes": "indexList",
+              "weights": "numberList"},
+    read=_read_partial, build=_build_partial, to_spec=_to_spec_partial, write=_write,
+    desired=_POSTURE_FORM, label=lambda spec: f"{len(spec.joints or ())} joints",
+    doc="posture of some joints", rank=5,
+))

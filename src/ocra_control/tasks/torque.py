@@ -8,13 +8,14 @@ Residual over the selected joints ``k`` (block ``tau``)::
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
 
 from ocra_utils import DuplicateNameError, as_vector
 
+from . import description as _d
 from .base import Task
 
 if TYPE_CHECKING:
@@ -83,3 +84,58 @@ class TorqueTask(Task):
         out = super().describe()
         out["joints"] = list(self.joints)
         return out
+
+
+# ====================================================================== description
+def _read(r: Any) -> None:
+    got = r.selected_joints(required=False)
+    if got is None:
+        return
+    joints, entries = got
+    if joints:
+        r.fields["joints"] = tuple(joints)
+    else:
+        joints = list(r.ctx.joint_names)
+    desired, weights = r.joint_vector(joints, entries, angles=False, what="torques [Nm]")
+    if desired is not None:
+        if any(v is None for v in desired):
+            r.error(r.el, f"{r.what} gives a desired torque for some joints only; expected a "
+                    "des for every selected joint, or none")
+        else:
+            r.fields["desired_torque"] = tuple(float(v) for v in desired)
+    r.joint_weights(len(joints), weights)
+
+
+def _build(spec: Any, ctx: _d.BuildContext) -> TorqueTask:
+    task = TorqueTask(spec.name, joints=None if spec.joints is None else list(spec.joints),
+                      **_d.common_kwargs(spec))
+    if spec.desired_torque is not None:
+        task.set_desired(np.array(spec.desired_torque, dtype=float))
+    return task
+
+
+def _to_spec(task: TorqueTask) -> dict[str, Any]:
+    model = task.model
+    all_joints = model is not None and tuple(task.joints) == tuple(model.joint_names)
+    tau = task.desired_torque
+    return {"joints": None if all_joints else tuple(task.joints),
+            "desired_torque": None if not np.any(tau) else _d.vec(tau)}
+
+
+def _write(spec: Any, w: Any) -> None:
+    if spec.desired_torque is not None:
+        w.sub("desired", w.nums(spec.desired_torque))
+    w.joint_values(None, spec.joints)
+
+
+DESCRIPTION = _d.register_task_type(_d.TaskType(
+    name="torque", classes=(TorqueTask,), kind="torque",
+    elements={"desired": "poseVector", "joints": "jointsType", "jointIndexes": "indexList",
+              "weights": "numberList"},
+    read=_read, build=_build, to_spec=_to_spec, write=_write,
+    desired=_d.DesiredForm(
+        (_d.DesiredField("tau", ("n",), "Nm", "one per joint of the task, in its order"),),
+        doc="joint torques of the task's joints"),
+    label=lambda spec: "all joints" if spec.joints is None else f"{len(spec.joints)} joints",
+    default_kp=0.0, doc="joint torques", rank=8,
+))

@@ -25,22 +25,12 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-import pinocchio as pin
-
 from ocra_utils import OcraError, TaskSetError
-from ocra_utils.conversions import quat_to_matrix, quat_wxyz_to_xyzw
 from ocra_utils.xml import Problems
 
 from ..contacts.base import Contact
-from ..contacts.planar_contact import PlanarContact
-from ..contacts.point_contact import PointContact
-from ..tasks import OrientationTask, PoseTask, PositionTask
 from ..tasks.base import Task
-from ..tasks.com import CoMTask
-from ..tasks.force import ContactForceTask
-from ..tasks.posture import FullPostureTask, PartialPostureTask
-from ..tasks.torque import TorqueTask
+from ..tasks.description import BuildContext, SpecError, task_type
 from .parser import load_taskset
 from .spec import LimitsSpec, TaskSet, TaskSpec
 
@@ -51,117 +41,8 @@ if TYPE_CHECKING:
 __all__ = ["add_taskset", "build_tasks"]
 
 
-class _BuildError(ValueError):
-    """A spec that cannot become a task (reported with its line by :func:`build_tasks`)."""
-
-
-def _rotation(q_wxyz: tuple[float, ...]) -> np.ndarray:
-    return quat_to_matrix(quat_wxyz_to_xyzw(q_wxyz))
-
-
-def _offset(spec: TaskSpec) -> np.ndarray | pin.SE3:
-    p = np.array(spec.offset, dtype=float)
-    if tuple(spec.offset_orientation) == (1.0, 0.0, 0.0, 0.0):
-        return p
-    return pin.SE3(_rotation(spec.offset_orientation), p)
-
-
-def _weight(spec: TaskSpec) -> float | np.ndarray:
-    return np.array(spec.weights, dtype=float) if spec.weights is not None else spec.weight
-
-
-def _kd(spec: TaskSpec) -> float | None:
-    return None if spec.kd_is_critical else spec.kd
-
-
-def _posture_target(spec: TaskSpec, model: RobotModel, joints: list[str]) -> np.ndarray | None:
-    """Desired joint positions; ``None`` entries hold the joint's current (or home) value."""
-    if spec.desired_posture is None:
-        return None
-    values = list(spec.desired_posture)
-    if len(values) != len(joints):
-        raise _BuildError(
-            f"task {spec.name!r}: desired_posture has {len(values)} values; expected "
-            f"{len(joints)} (one per joint)"
-        )
-    if any(v is None for v in values):
-        q = model.q if model.updated else model.home
-        for i, v in enumerate(values):
-            if v is None:
-                values[i] = float(q[model.q_index(joints[i])])
-    return np.array(values, dtype=float)
-
-
-def _build_one(
-    spec: TaskSpec, model: RobotModel, dt: float, contacts: Mapping[str, Contact]
-) -> Task:
-    common: dict[str, Any] = {"weight": _weight(spec), "level": spec.level,
-                              "active": spec.active}
-    servo = {"kp": spec.kp, "kd": _kd(spec)}
-    t = spec.type
-    if t == "cartesian":
-        task: Task = PositionTask(spec.name, spec.frame, offset=_offset(spec), axes=spec.axes,
-                                  **servo, **common)
-        if spec.desired_position is not None:
-            task.set_desired(spec.desired_position)
-    elif t == "orientation":
-        task = OrientationTask(spec.name, spec.frame, offset=_offset(spec), **servo, **common)
-        if spec.desired_orientation is not None:
-            task.set_desired(quat_wxyz_to_xyzw(spec.desired_orientation))
-    elif t == "pose":
-        task = PoseTask(spec.name, spec.frame, offset=_offset(spec), axes=spec.axes,
-                        **servo, **common)
-        if (spec.desired_position is None) != (spec.desired_orientation is None):
-            raise _BuildError(
-                f"pose task {spec.name!r}: a desired pose needs both desired_position and "
-                "desired_orientation; expected both or neither"
-            )
-        if spec.desired_position is not None:
-            task.set_desired(pin.SE3(_rotation(spec.desired_orientation),
-                                     np.array(spec.desired_position, dtype=float)))
-    elif t == "com":
-        task = CoMTask(spec.name, axes=spec.axes, **servo, **common)
-        if spec.desired_position is not None:
-            task.set_desired(spec.desired_position)
-    elif t == "fullposture":
-        task = FullPostureTask(spec.name, **servo, **common)
-        target = _posture_target(spec, model, list(model.joint_names))
-        if target is not None:
-            task.set_desired(target)
-    elif t == "partialposture":
-        joints = list(spec.joints or ())
-        task = PartialPostureTask(spec.name, joints, **servo, **common)
-        target = _posture_target(spec, model, joints)
-        if target is not None:
-            task.set_desired(target)
-    elif t == "torque":
-        task = TorqueTask(spec.name, joints=None if spec.joints is None else list(spec.joints),
-                          **common)
-        if spec.desired_torque is not None:
-            task.set_desired(np.array(spec.desired_torque, dtype=float))
-    elif t == "force":
-        contact = contacts.get(spec.contact or "")
-        if contact is None:
-            raise _BuildError(
-                f"force task {spec.name!r}: contact {spec.contact!r} is neither in the task set "
-                "nor in the controller; expected the name of a contact task"
-            )
-        task = ContactForceTask(spec.name, contact, components=spec.components, kp=spec.kp,
-                                ki=spec.ki, dt=dt, **common)
-        if spec.desired_wrench is not None:
-            task.set_desired(spec.desired_wrench)
-    elif t in ("pointcontact", "planarcontact"):
-        extra = {"mu": spec.mu, "min_normal_force": spec.min_normal_force,
-                 "max_normal_force": spec.max_normal_force, "no_motion": spec.no_motion,
-                 "hard": spec.hard, **servo, **common}
-        if t == "pointcontact":
-            task = PointContact(spec.name, spec.frame, offset=_offset(spec), **extra)
-        else:
-            task = PlanarContact(spec.name, spec.frame, np.array(spec.points, dtype=float),
-                                 **extra)
-    else:  # pragma: no cover - TaskSpec refuses unknown types
-        raise _BuildError(f"task {spec.name!r}: unknown type {t!r}")
-    return task
+def _build_one(spec: TaskSpec, ctx: BuildContext) -> Task:
+    return task_type(spec.type).build(spec, ctx)
 
 
 def build_tasks(
@@ -185,12 +66,14 @@ def build_tasks(
         n: t for n, t in (existing or {}).items() if isinstance(t, Contact)
     }
     tasks: list[Task] = []
-    ordered = [s for s in specs if s.type != "force"] + [s for s in specs if s.type == "force"]
+    late = [s for s in specs if task_type(s.type).needs_contact]
+    ordered = [s for s in specs if s not in late] + late
     built: dict[str, Task] = {}
+    ctx = BuildContext(model, dt, contacts)
     for spec in ordered:
         try:
-            task = _build_one(spec, model, dt, contacts)
-        except _BuildError as exc:
+            task = _build_one(spec, ctx)
+        except SpecError as exc:
             problems.add(spec.line, str(exc))
             continue
         except (OcraError, ValueError, TypeError) as exc:
@@ -227,12 +110,12 @@ def _check_against(controller: WholeBodyController, specs: list[TaskSpec],
                     f"task '{spec.name}' has a priority over '{other}', which is neither in the "
                     "task set nor in the controller; expected an existing task name"
                 ))
-        if spec.type == "force" and spec.contact not in batch:
+        if task_type(spec.type).needs_contact and spec.contact not in batch:
             target = existing.get(spec.contact or "")
             if not isinstance(target, Contact):
                 problems.add(spec.line, (
-                    f"force task '{spec.name}': contact '{spec.contact}' is neither in the task "
-                    "set nor a contact of the controller; expected a contact task name"
+                    f"{spec.type} task '{spec.name}': contact '{spec.contact}' is neither in the "
+                    "task set nor a contact of the controller; expected a contact task name"
                 ))
     hard_bodies: dict[int, str] = {}
     for task in existing.values():
@@ -366,9 +249,9 @@ def add_taskset(
         _check_limits(controller.model, limits, problems)
     problems.raise_if_any()
     tasks = build_tasks(specs, controller.model, dt=controller.dt, existing=controller.tasks)
-    # contacts before the force tasks that act on them
-    ordered = ([t for t in tasks if not isinstance(t, ContactForceTask)]
-               + [t for t in tasks if isinstance(t, ContactForceTask)])
+    # contacts before the tasks that act on them (force tasks)
+    late = [t for t, s in zip(tasks, specs, strict=True) if task_type(s.type).needs_contact]
+    ordered = [t for t in tasks if t not in late] + late
     try:
         controller.add_tasks(ordered)
     except Exception as exc:  # add_tasks is atomic: nothing was added

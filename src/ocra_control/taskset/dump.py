@@ -20,24 +20,15 @@ from typing import Any
 import numpy as np
 from lxml import etree
 
-from ocra_utils import TaskSetError
-from ocra_utils.conversions import matrix_to_quat, quat_xyzw_to_wxyz
+from ocra_utils import OcraError, TaskSetError
 
-from ..contacts.base import Contact
-from ..contacts.planar_contact import PlanarContact
-from ..contacts.point_contact import PointContact
-from ..tasks import OrientationTask, PoseTask, PositionTask
-from ..tasks.base import MotionTask, Task
-from ..tasks.com import CoMTask
-from ..tasks.force import ContactForceTask
-from ..tasks.posture import FullPostureTask, PartialPostureTask
-from ..tasks.torque import TorqueTask
+from ..tasks.base import Task
+from ..tasks.description import description_of, task_type
 from .spec import LimitsSpec, TaskSet, TaskSpec
 
-__all__ = ["dump_taskset", "spec_from_task", "specs_from_controller"]
+__all__ = ["TaskWriter", "dump_taskset", "spec_from_task", "specs_from_controller"]
 
 _IDENTITY = (1.0, 0.0, 0.0, 0.0)
-_COMPONENTS = ("fx", "fy", "fz", "tx", "ty", "tz")
 
 
 def _num(value: float) -> str:
@@ -51,21 +42,6 @@ def _nums(values: Iterable[float]) -> str:
     return " ".join(_num(v) for v in values)
 
 
-def _quat(R: np.ndarray) -> tuple[float, float, float, float]:
-    q = quat_xyzw_to_wxyz(matrix_to_quat(R))
-    return tuple(float(c) for c in q)  # type: ignore[return-value]
-
-
-def _scalar(value: Any, what: str, task: str) -> float:
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
-    if arr.size and np.all(arr == arr[0]):
-        return float(arr[0])
-    raise TaskSetError(
-        f"task {task!r}: {what} differs between rows ({arr.tolist()}); the XML format has one "
-        f"{what} per task, expected a scalar"
-    )
-
-
 def _weights(task: Task) -> tuple[float, tuple[float, ...] | None]:
     w = task.weight
     if w.size and np.all(w == w[0]):
@@ -75,71 +51,24 @@ def _weights(task: Task) -> tuple[float, tuple[float, ...] | None]:
 
 # ====================================================================== tasks -> specs
 def spec_from_task(task: Task) -> TaskSpec:
-    """The spec of a task's current settings (the task should be added to a controller)."""
+    """The spec of a task's current settings (the task should be added to a controller).
+
+    The common fields (weights, level, activity) are read here; the type's own fields by its
+    description's ``to_spec`` (:mod:`ocra_control.tasks.description`).
+
+    Raises:
+        TaskSetError: the task's class has no registered type, or a gain differs between
+            rows (the format has scalar gains).
+    """
+    try:
+        desc = description_of(task)
+    except OcraError as exc:
+        raise TaskSetError(str(exc)) from None
     weight, weights = _weights(task)
     f: dict[str, Any] = {"weight": weight, "weights": weights, "level": task.level,
                          "active": task.active}
-    if isinstance(task, MotionTask):
-        f["kp"] = _scalar(task.kp, "kp", task.name)
-        f["kd"] = _scalar(task.kd, "kd", task.name)
-    if isinstance(task, (PositionTask, OrientationTask, PoseTask)):
-        f["frame"] = task.frame
-        f["offset"] = tuple(float(c) for c in task.offset)
-        f["offset_orientation"] = _quat(task.offset_rotation)
-    if isinstance(task, (PositionTask, PoseTask, CoMTask)):
-        f["axes"] = "".join("xyz"[i] for i in task.axes)
-    if isinstance(task, (PositionTask, CoMTask)):
-        p = task.desired_position
-        f["desired_position"] = None if p is None else tuple(float(c) for c in p)
-        return TaskSpec(task.name, "cartesian" if isinstance(task, PositionTask) else "com",
-                        **f)
-    if isinstance(task, OrientationTask):
-        R = task.desired_orientation
-        f["desired_orientation"] = None if R is None else _quat(R)
-        return TaskSpec(task.name, "orientation", **f)
-    if isinstance(task, PoseTask):
-        pose = task.desired_pose
-        if pose is not None:
-            f["desired_position"] = tuple(float(c) for c in pose.translation)
-            f["desired_orientation"] = _quat(pose.rotation)
-        return TaskSpec(task.name, "pose", **f)
-    if isinstance(task, (FullPostureTask, PartialPostureTask)):
-        q = task.desired_q
-        f["desired_posture"] = None if q is None else tuple(float(c) for c in q)
-        if isinstance(task, PartialPostureTask):
-            f["joints"] = tuple(task.joints)
-            return TaskSpec(task.name, "partialposture", **f)
-        return TaskSpec(task.name, "fullposture", **f)
-    if isinstance(task, TorqueTask):
-        model = task.model
-        all_joints = model is not None and tuple(task.joints) == tuple(model.joint_names)
-        f["joints"] = None if all_joints else tuple(task.joints)
-        tau = task.desired_torque
-        f["desired_torque"] = None if not np.any(tau) else tuple(float(c) for c in tau)
-        return TaskSpec(task.name, "torque", **f)
-    if isinstance(task, ContactForceTask):
-        f.update(contact=task.contact.name, kp=float(task.kp), ki=float(task.ki),
-                 components=" ".join(_COMPONENTS[i] for i in task.components))
-        w = task.desired_wrench
-        f["desired_wrench"] = None if not np.any(w) else tuple(float(c) for c in w)
-        return TaskSpec(task.name, "force", **f)
-    if isinstance(task, Contact):
-        f.update(frame=task.frame, mu=float(task.mu),
-                 min_normal_force=float(task.min_normal_force),
-                 max_normal_force=float(task.max_normal_force), hard=bool(task.hard),
-                 no_motion=bool(task.no_motion), kp=_scalar(task.motion.kp, "kp", task.name),
-                 kd=_scalar(task.motion.kd, "kd", task.name))
-        if isinstance(task, PointContact):
-            f["offset"] = tuple(float(c) for c in task.offset)
-            f["offset_orientation"] = _quat(task.offset_rotation)
-            return TaskSpec(task.name, "pointcontact", **f)
-        if isinstance(task, PlanarContact):
-            f["points"] = tuple(tuple(float(c) for c in p) for p in task.points)
-            return TaskSpec(task.name, "planarcontact", **f)
-    raise TaskSetError(
-        f"task {task.name!r} of type {type(task).__name__} has no XML form; expected a task "
-        "of ocra_control.tasks or ocra_control.contacts"
-    )
+    f.update(desc.to_spec(task))
+    return TaskSpec(task.name, desc.name, **f)
 
 
 def specs_from_controller(controller: Any) -> TaskSet:
@@ -179,94 +108,104 @@ def _sub(parent: etree._Element, tag: str, text: str | None = None, **attrs: str
     return el
 
 
-def _task_element(parent: etree._Element, spec: TaskSpec) -> None:
-    task = _sub(parent, "task", name=spec.name, type=spec.type)
-    t = spec.type
-    params: dict[str, str] = {}
-    if t != "torque":
-        params["kp"] = _num(spec.kp)
-    if t not in ("torque", "force") and not spec.kd_is_critical:
-        params["kd"] = _num(spec.kd)
-    if t == "force" and spec.ki:
-        params["ki"] = _num(spec.ki)
-    params["weight"] = _num(spec.weight)
-    if spec.level:
-        params["hierarchyLevel"] = str(int(spec.level))
-    if t in ("cartesian", "pose", "com") and spec.axes != "xyz":
-        params["axes"] = spec.axes
-    if t == "force":
-        params["components"] = spec.components
-    if spec.is_contact:
-        params["mu"] = _num(spec.mu)
-        if spec.min_normal_force:
-            params["minNormalForce"] = _num(spec.min_normal_force)
-        if math.isfinite(spec.max_normal_force):
-            params["maxNormalForce"] = _num(spec.max_normal_force)
-        if t == "pointcontact" or not spec.hard:
-            params["hard"] = "true" if spec.hard else "false"
-        if not spec.no_motion:
-            params["noMotion"] = "false"
-        if t == "pointcontact":
-            params["normal"] = "+z"
-    if not spec.active:
-        params["active"] = "false"
-    if spec.transition:
-        params["transition"] = _num(spec.transition)
-    _sub(task, "params", **params)
-    if spec.frame is not None:
-        _sub(task, "segment", spec.frame)
-    has_offset = (tuple(spec.offset) != (0.0, 0.0, 0.0)
-                  or tuple(spec.offset_orientation) != _IDENTITY)
-    if t in ("cartesian", "pose", "orientation", "pointcontact") and has_offset:
+class TaskWriter:
+    """Writes one ``<task>``: the toolkit of a task type's
+    :attr:`~ocra_control.tasks.description.TaskType.write`.
+
+    ``params`` is the ``<params>`` attribute dict (``kp``/``kd`` of servo types already in;
+    the common ``weight``, ``hierarchyLevel``, ``active``, ``transition`` follow the type's);
+    :meth:`sub` adds a child element; :meth:`num`/:meth:`nums` format numbers exactly; the
+    common parts: :meth:`axes`, :meth:`offset`, :meth:`desired_pose`, :meth:`joint_values`.
+    ``<segment>`` (from ``spec.frame``), ``<weights>`` and ``<priority>`` are written here.
+    """
+
+    num = staticmethod(_num)
+    nums = staticmethod(_nums)
+
+    def __init__(self, parent: etree._Element, spec: TaskSpec) -> None:
+        self.spec = spec
+        self.element = _sub(parent, "task", name=spec.name, type=spec.type)
+        self.params: dict[str, str] = {}
+
+    def sub(self, tag: str, text: str | None = None, **attrs: str | None) -> Any:
+        """Add ``<tag attrs>text</tag>`` (``None`` attributes are left out)."""
+        return _sub(self.element, tag, text, **attrs)
+
+    def axes(self) -> None:
+        """``axes`` in ``<params>`` when not all three."""
+        if self.spec.axes != "xyz":
+            self.params["axes"] = self.spec.axes
+
+    def offset(self) -> None:
+        """One ``<offset>`` (point and rotation in the segment) when not the identity."""
+        spec = self.spec
+        if tuple(spec.offset) == (0.0, 0.0, 0.0) and tuple(spec.offset_orientation) == _IDENTITY:
+            return
         attrs = dict(zip(("x", "y", "z"), (_num(c) for c in spec.offset), strict=True))
         if tuple(spec.offset_orientation) != _IDENTITY:
             attrs.update(zip(("qw", "qx", "qy", "qz"),
                              (_num(c) for c in spec.offset_orientation), strict=True))
-        _sub(task, "offset", **attrs)
-    if t == "planarcontact":
-        for p in spec.points:
-            _sub(task, "offset", **dict(zip(("x", "y", "z"), (_num(c) for c in p),
-                                            strict=True)))
-    if t == "force" and spec.contact is not None:
-        _sub(task, "contact", spec.contact)
-    # desired values
-    attrs: dict[str, str] = {}
-    if spec.desired_position is not None and t in ("cartesian", "pose", "com"):
-        attrs.update(zip(("x", "y", "z"), (_num(c) for c in spec.desired_position),
-                         strict=True))
-    if spec.desired_orientation is not None and t in ("orientation", "pose"):
-        attrs.update(zip(("qw", "qx", "qy", "qz"), (_num(c) for c in spec.desired_orientation),
-                         strict=True))
-    if attrs:
-        _sub(task, "desired", **attrs)
-    posture = spec.desired_posture if t in ("fullposture", "partialposture") else None
-    holes = posture is not None and any(v is None for v in posture)
-    if posture is not None and not holes:
-        _sub(task, "desired", _nums(posture))  # type: ignore[arg-type]
-    if t == "torque" and spec.desired_torque is not None:
-        _sub(task, "desired", _nums(spec.desired_torque))
-    if t == "force" and spec.desired_wrench is not None:
-        _sub(task, "desired", _nums(spec.desired_wrench))
-    # joints: the selection (partial posture, torque) and the held entries of a target
-    joints = list(spec.joints) if spec.joints is not None else None
-    if (t in ("partialposture", "torque") and joints is not None) or holes:
-        el = _sub(task, "joints")
-        names = joints if joints is not None else None
+        self.sub("offset", **attrs)
+
+    def desired_pose(self, *, position: Iterable[float] | None = None,
+                     orientation: Iterable[float] | None = None) -> None:
+        """``<desired x y z qw qx qy qz/>`` with the parts given (nothing if neither)."""
+        attrs: dict[str, str] = {}
+        if position is not None:
+            attrs.update(zip(("x", "y", "z"), (_num(c) for c in position), strict=True))
+        if orientation is not None:
+            attrs.update(zip(("qw", "qx", "qy", "qz"), (_num(c) for c in orientation),
+                             strict=True))
+        if attrs:
+            self.sub("desired", **attrs)
+
+    def joint_values(self, posture: tuple[float | None, ...] | None,
+                     joints: tuple[str, ...] | None) -> None:
+        """A joint target as ``<desired>`` text, and ``<joints>``: the selection (by name)
+        and the targets of a posture that holds some joints (``None`` entries)."""
+        holes = posture is not None and any(v is None for v in posture)
+        if posture is not None and not holes:
+            self.sub("desired", _nums(posture))  # type: ignore[arg-type]
+        names = list(joints) if joints is not None else None
+        if names is None and not holes:
+            return
+        el = self.sub("joints")
         if names is None:  # a full posture with held joints: only the joints with a target
-            names_des = [(i, v) for i, v in enumerate(posture or ())]
-            for i, v in names_des:
+            for i, v in enumerate(posture or ()):
                 if v is not None:
                     _sub(el, "joint", index=str(i), des=_num(v))
-        else:
-            for i, name in enumerate(names):
-                des = None
-                if holes and posture is not None and posture[i] is not None:
-                    des = _num(posture[i])
-                _sub(el, "joint", name=name, des=des)
+            return
+        for i, name in enumerate(names):
+            des = None
+            if holes and posture is not None and posture[i] is not None:
+                des = _num(posture[i])
+            _sub(el, "joint", name=name, des=des)
+
+
+def _task_element(parent: etree._Element, spec: TaskSpec) -> None:
+    desc = task_type(spec.type)
+    w = TaskWriter(parent, spec)
+    params_el = w.sub("params")
+    if desc.servo:
+        w.params["kp"] = _num(spec.kp)
+        if not spec.kd_is_critical:
+            w.params["kd"] = _num(spec.kd)
+    if spec.frame is not None:
+        w.sub("segment", spec.frame)
+    desc.write(spec, w)
+    w.params["weight"] = _num(spec.weight)
+    if spec.level:
+        w.params["hierarchyLevel"] = str(int(spec.level))
+    if not spec.active:
+        w.params["active"] = "false"
+    if spec.transition:
+        w.params["transition"] = _num(spec.transition)
+    for key, value in w.params.items():
+        params_el.set(key, value)
     if spec.weights is not None:
-        _sub(task, "weights", _nums(spec.weights))
+        w.sub("weights", _nums(spec.weights))
     for other, value in spec.priorities.items():
-        _sub(task, "priority", over=other, value=_num(value))
+        w.sub("priority", over=other, value=_num(value))
 
 
 def _limits_element(parent: etree._Element, limits: LimitsSpec) -> None:

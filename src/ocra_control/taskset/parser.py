@@ -18,7 +18,9 @@ Loading is atomic: any problem raises and no spec is returned. The OCRA conversi
 from __future__ import annotations
 
 import math
+import re
 import warnings
+from collections.abc import Iterable
 from importlib import resources
 from pathlib import Path
 
@@ -38,15 +40,25 @@ from ocra_utils.conversions import (
 from ocra_utils.xml import Problems, XmlSchema, expected_phrase, read_xml
 
 from ..model import RobotModel
+from ..tasks.description import (
+    TaskType,
+    aliases,
+    resolve_type_name,
+    task_type,
+    task_type_names,
+    task_types,
+)
 from .spec import (
-    TASK_TYPES,
     JointLimitSpec,
     LimitsSpec,
     TaskSet,
     TaskSpec,
 )
 
-__all__ = ["TaskSetWarning", "load_taskset", "resolve_type", "schema", "schema_path"]
+__all__ = [
+    "TaskReader", "TaskSetWarning", "load_taskset", "resolve_type", "schema", "schema_path",
+    "schema_text",
+]
 
 
 class TaskSetWarning(UserWarning):
@@ -54,85 +66,70 @@ class TaskSetWarning(UserWarning):
 
 
 # ====================================================================== vocabulary
-#: Other names of our types (no warning).
-TYPE_ALIASES = {"contactset": "planarcontact", "wrench": "force"}
-#: OCRA's pre-2016 ``*TaskManager`` names (a DeprecationWarning), with or without "wOcra".
-LEGACY_TYPES = {
-    "fullposturetaskmanager": "fullposture",
-    "partialposturetaskmanager": "partialposture",
-    "segcartesiantaskmanager": "cartesian",
-    "segposetaskmanager": "pose",
-    "segorientationtaskmanager": "orientation",
-    "comtaskmanager": "com",
-    "contacttaskmanager": "pointcontact",
-    "contactsettaskmanager": "planarcontact",
-}
-
-_COMMON_PARAMS = {"weight", "hierarchyLevel", "active", "transition", "usesYarp"}
-_SERVO = {"kp", "kd"}
-_CONTACT_PARAMS = _SERVO | {
-    "mu", "margin", "minNormalForce", "maxNormalForce", "hard", "noMotion", "normal",
-}
-#: Which ``<params>`` attributes each type takes.
-PARAMS = {
-    "cartesian": _COMMON_PARAMS | _SERVO | {"axes"},
-    "pose": _COMMON_PARAMS | _SERVO | {"axes"},
-    "orientation": _COMMON_PARAMS | _SERVO,
-    "com": _COMMON_PARAMS | _SERVO | {"axes"},
-    "fullposture": _COMMON_PARAMS | _SERVO,
-    "partialposture": _COMMON_PARAMS | _SERVO,
-    "pointcontact": _COMMON_PARAMS | _CONTACT_PARAMS,
-    "planarcontact": _COMMON_PARAMS | _CONTACT_PARAMS,
-    "torque": set(_COMMON_PARAMS),
-    "force": _COMMON_PARAMS | {"kp", "ki", "components"},
-}
-#: Which child elements each type takes (``<params>`` and ``<priority>`` always).
-ELEMENTS = {
-    "cartesian": {"segment", "offset", "desired", "weights"},
-    "pose": {"segment", "offset", "desired", "weights"},
-    "orientation": {"segment", "offset", "desired", "weights"},
-    "com": {"desired", "weights"},
-    "fullposture": {"desired", "joints", "weights"},
-    "partialposture": {"desired", "joints", "jointIndexes", "weights"},
-    "pointcontact": {"segment", "offset", "weights"},
-    "planarcontact": {"segment", "offset", "weights"},
-    "torque": {"desired", "joints", "jointIndexes", "weights"},
-    "force": {"contact", "desired", "weights"},
-}
-_REPEATABLE = {"priority"}
 #: Frames of OCRA's iCub models that this project's iCub calls otherwise.
 _OCRA_FRAMES = {"torso": "chest"}
 
 _NORMAL_FLIP_WXYZ = (0.0, 1.0, 0.0, 0.0)  # rotation by pi about x: z -> -z, y -> -y
 _QUAT_TOL = 1e-3  # how far from 1 a quaternion's norm may be (OCRA writes 0.707107)
 
-_SCHEMA: XmlSchema | None = None
-
-
 def schema_path() -> Path:
-    """The path of the shipped ``schema.xsd``."""
+    """The path of the shipped ``schema.xsd`` (the documented format of the built-in types)."""
     return Path(str(resources.files(__package__).joinpath("schema.xsd")))
 
 
+_PARAMS_RE = re.compile(r'(<xs:complexType name="paramsType">\n)(.*?)(  </xs:complexType>)', re.S)
+_CHOICE_RE = re.compile(r'(<xs:complexType name="taskType">\n    <xs:choice[^>]*>\n)(.*?)'
+                        r'(    </xs:choice>)', re.S)
+
+
+def schema_text(types: Iterable[TaskType] | None = None) -> str:
+    """The task-set XSD for the registered task types (or ``types``).
+
+    The ``<params>`` attributes and the child elements of ``<task>`` are the union of what
+    the task-type descriptions declare (:attr:`TaskType.all_params`,
+    :attr:`TaskType.all_elements`); everything else is the shipped ``schema.xsd``, which is
+    this text for the built-in types (a test keeps them equal).
+    """
+    types = tuple(task_types() if types is None else types)
+    params: dict[str, str] = {}
+    elements: dict[str, str] = {}
+    for t in types:
+        params.update(t.all_params)
+        elements.update(t.all_elements)
+    order = list(_PARAM_ORDER) + sorted(set(params) - set(_PARAM_ORDER))
+    attrs = "".join(f'    <xs:attribute name="{n}" type="{params[n]}"/>\n'
+                    for n in order if n in params)
+    eorder = list(_ELEMENT_ORDER) + sorted(set(elements) - set(_ELEMENT_ORDER))
+    choice = "".join(f'      <xs:element name="{n}" type="{elements[n]}"/>\n'
+                     for n in eorder if n in elements)
+    text = schema_path().read_text(encoding="utf-8")
+    text = _PARAMS_RE.sub(lambda m: m.group(1) + attrs + m.group(3), text, count=1)
+    return _CHOICE_RE.sub(lambda m: m.group(1) + choice + m.group(3), text, count=1)
+
+
+#: The order of the shipped schema (new names follow, sorted).
+_PARAM_ORDER = ("kp", "kd", "ki", "weight", "hierarchyLevel", "axes", "mu", "margin",
+                "minNormalForce", "maxNormalForce", "hard", "noMotion", "normal", "active",
+                "transition", "components", "usesYarp")
+_ELEMENT_ORDER = ("params", "segment", "offset", "desired", "jointIndexes", "joints",
+                  "weights", "contact", "priority")
+
+_SCHEMAS: dict[str, XmlSchema] = {}
+
+
 def schema() -> XmlSchema:
-    """The task-set schema (loaded once)."""
-    global _SCHEMA
-    if _SCHEMA is None:
-        _SCHEMA = XmlSchema(schema_path())
-    return _SCHEMA
+    """The task-set schema of the registered task types (built once per set of types)."""
+    text = schema_text()
+    found = _SCHEMAS.get(text)
+    if found is None:
+        found = _SCHEMAS[text] = XmlSchema(schema_path(), text=text.encode("utf-8"))
+    return found
 
 
 def resolve_type(raw: str) -> tuple[str | None, str]:
     """``(canonical type or None, how it was matched: "", "alias" or "legacy")``."""
-    low = raw.strip().lower()
-    if low in TASK_TYPES:
-        return low, ""
-    if low in TYPE_ALIASES:
-        return TYPE_ALIASES[low], "alias"
-    bare = low[len("wocra"):] if low.startswith("wocra") else low
-    if bare in LEGACY_TYPES:
-        return LEGACY_TYPES[bare], "legacy"
-    return None, ""
+    found, how = resolve_type_name(raw)
+    return (None, "") if found is None else (found.name, how)
 
 
 def _suggest(name: str, candidates: list[str] | tuple[str, ...], quote: str = "'") -> str:
@@ -188,13 +185,23 @@ class _Context:
 
 
 # ====================================================================== one task
-class _TaskReader:
-    """Reads one ``<task>`` element; adds problems to the context, returns a spec or None."""
+class TaskReader:
+    """Reads one ``<task>`` element; adds problems to the context, returns a spec or None.
 
-    def __init__(self, ctx: _Context, element: etree._Element, type_: str) -> None:
+    This is the toolkit a task type's :attr:`~ocra_control.tasks.description.TaskType.read`
+    uses: ``fields`` (the spec fields read so far; ``<params>``, ``<priority>`` and the common
+    attributes are already in), ``children`` (``{tag: [elements]}``), ``ctx`` (the model,
+    frame and joint names), ``error(element, message)``, and the readers of common parts:
+    :meth:`read_segment`, :meth:`pose`, :meth:`frame_task`, :meth:`read_weights`,
+    :meth:`text_values`, :meth:`number`, :meth:`selected_joints`, :meth:`joint_vector`,
+    :meth:`posture`, :meth:`contact_common`, :meth:`flip`.
+    """
+
+    def __init__(self, ctx: _Context, element: etree._Element, desc: TaskType) -> None:
         self.ctx = ctx
         self.el = element
-        self.type = type_
+        self.desc = desc
+        self.type = desc.name
         self.name = element.get("name", "")
         self.ok = True
         self.degrees = ctx.file_degrees
@@ -350,7 +357,7 @@ class _TaskReader:
 
     # ------------------------------------------------------------------ structure
     def check_structure(self) -> None:
-        allowed = ELEMENTS[self.type] | {"params", "priority"}
+        allowed = set(self.desc.all_elements)
         for tag, elements in self.children.items():
             if tag not in allowed:
                 self.error(elements[0], (
@@ -358,14 +365,14 @@ class _TaskReader:
                     f"{expected_phrase(sorted(allowed), '<>')}"
                 ))
                 continue
-            repeat = tag in _REPEATABLE or (tag == "offset" and self.type == "planarcontact")
+            repeat = tag == "priority" or tag in self.desc.repeatable
             if not repeat and len(elements) > 1:
                 self.error(elements[1], (
                     f"second <{tag}> in task '{self.name}' (the first is on line "
                     f"{elements[0].sourceline}); expected at most one <{tag}>"
                 ))
         if self.params is not None:
-            allowed_params = PARAMS[self.type]
+            allowed_params = set(self.desc.all_params)
             for attr in self.params.attrib:
                 if attr not in allowed_params:
                     self.error(self.params, (
@@ -591,7 +598,7 @@ class _TaskReader:
         self.check_structure()
         self.read_params()
         self.read_priorities()
-        getattr(self, f"read_{self.type}")()
+        self.desc.read(self)
         if not self.ok:
             return None
         try:
@@ -601,7 +608,7 @@ class _TaskReader:
             self.error(None, f"{self.what}: {exc}; expected a valid task")
             return None
 
-    def _frame_task(self, *, position: bool, rotation: bool, rows: int | None) -> None:
+    def frame_task(self, *, position: bool, rotation: bool, rows: int | None) -> None:
         self.read_segment()
         for el in self.children.get("offset", [])[:1]:
             got = self.pose(el, position=True, rotation=True,
@@ -626,33 +633,14 @@ class _TaskReader:
         if rows is not None:
             self.read_weights(rows, "row")
 
-    def read_cartesian(self) -> None:
-        self._frame_task(position=True, rotation=False,
-                         rows=len(self.fields.get("axes", "xyz")))
-
-    def read_pose(self) -> None:
-        self._frame_task(position=True, rotation=True,
-                         rows=len(self.fields.get("axes", "xyz")) + 3)
-
-    def read_orientation(self) -> None:
-        self._frame_task(position=False, rotation=True, rows=3)
-
-    def read_com(self) -> None:
-        for el in self.children.get("desired", [])[:1]:
-            got = self.pose(el, position=True, rotation=False,
-                            what="a world CoM position x y z [m]")
-            if got is not None:
-                self.fields["desired_position"] = tuple(float(c) for c in got[0])
-        self.read_weights(len(self.fields.get("axes", "xyz")), "axis")
-
-    def _posture(self, joints: list[str], entries: list) -> None:
+    def posture(self, joints: list[str], entries: list) -> None:
         desired, weights = self.joint_vector(joints, entries, angles=True,
                                              what="joint positions")
         if desired is not None:
             self.fields["desired_posture"] = tuple(desired)
-        self._joint_weights(len(joints), weights)
+        self.joint_weights(len(joints), weights)
 
-    def _joint_weights(self, n: int, per_joint: list | None) -> None:
+    def joint_weights(self, n: int, per_joint: list | None) -> None:
         self.read_weights(n, "joint")
         if per_joint is None:
             return
@@ -664,72 +652,7 @@ class _TaskReader:
                 vec[i] = w
         self.fields["weights"] = tuple(float(w) for w in vec)
 
-    def read_fullposture(self) -> None:
-        joints = list(self.ctx.joint_names)
-        entries = self.joint_entries()
-        seen: dict[str, int] = {}
-        for el, name in entries:
-            if name is None:
-                continue
-            if name in seen:
-                self.error(el, f"joint '{name}' appears twice in task '{self.name}' (also on "
-                           f"line {seen[name]}); expected each joint once")
-            seen[name] = el.sourceline
-        self._posture(joints, entries)
-
-    def read_partialposture(self) -> None:
-        got = self.selected_joints(required=True)
-        if got is None:
-            return
-        joints, entries = got
-        if joints:
-            self.fields["joints"] = tuple(joints)
-        self._posture(joints, entries)
-
-    def read_torque(self) -> None:
-        got = self.selected_joints(required=False)
-        if got is None:
-            return
-        joints, entries = got
-        if joints:
-            self.fields["joints"] = tuple(joints)
-        else:
-            joints = list(self.ctx.joint_names)
-        desired, weights = self.joint_vector(joints, entries, angles=False,
-                                             what="torques [Nm]")
-        if desired is not None:
-            if any(v is None for v in desired):
-                self.error(self.el, f"{self.what} gives a desired torque for some joints "
-                           "only; expected a des for every selected joint, or none")
-            else:
-                self.fields["desired_torque"] = tuple(float(v) for v in desired)
-        self._joint_weights(len(joints), weights)
-
-    def read_force(self) -> None:
-        els = self.children.get("contact")
-        if not els:
-            self.error(None, f"{self.what} has no <contact>; expected <contact>NAME</contact> "
-                       "naming a contact task of the file")
-        else:
-            self.fields["contact"] = (els[0].text or "").strip()
-        self.contact_line = els[0].sourceline if els else self.el.sourceline
-        for el in self.children.get("desired", [])[:1]:
-            if el.attrib:
-                self.error(el, "<desired> of a force task takes the wrench as text; expected "
-                           "6 values fx fy fz tx ty tz [N, Nm]")
-                continue
-            values = self.text_values(el)
-            if values is None:
-                continue
-            if len(values) != 6:
-                self.error(el, f"<desired> of {self.what} has {len(values)} values; expected "
-                           "6 (fx fy fz tx ty tz [N, Nm], world-aligned)")
-                continue
-            self.fields["desired_wrench"] = tuple(values)
-        n = len(str(self.fields.get("components", "fx fy fz")).split())
-        self.read_weights(n, "component")
-
-    def _contact_common(self) -> str:
+    def contact_common(self) -> str:
         """Contact parameters; returns the normal convention ('+z' or '-z')."""
         p = self.params
         f = self.fields
@@ -760,60 +683,10 @@ class _TaskReader:
             f["no_motion"] = self.flag(p, "noMotion")
         return p.get("normal", default_normal)
 
-    def read_pointcontact(self) -> None:
-        normal = self._contact_common()
-        self.read_segment()
-        offsets = self.children.get("offset", [])
-        q = (1.0, 0.0, 0.0, 0.0)
-        for el in offsets[:1]:
-            got = self.pose(el, position=True, rotation=True,
-                            what="x y z [qw qx qy qz] of the contact frame in the segment [m]")
-            if got is not None:
-                self.fields["offset"] = tuple(float(c) for c in got[0])
-                if got[1] is not None:
-                    q = got[1]
-        if normal == "-z":
-            q = _flip(q)
-        self.fields["offset_orientation"] = q
-        self.read_weights(3, "no-motion row (x y z)")
-
-    def read_planarcontact(self) -> None:
-        normal = self._contact_common()
-        self.read_segment()
-        offsets = self.children.get("offset", [])
-        points = []
-        for el in offsets:
-            got = self.pose(el, position=True, rotation=True,
-                            what="a contact point x y z in the segment [m]")
-            if got is None:
-                continue
-            p, q = got
-            q = q if q is not None else (1.0, 0.0, 0.0, 0.0)
-            if normal == "-z":
-                q = _flip(q)
-            z = quat_to_matrix(quat_wxyz_to_xyzw(q))[:, 2]
-            if abs(z[2] - 1.0) > 1e-6:
-                self.error(el, (
-                    f"the contact frame of point {len(points) + 1} of {self.what} has its "
-                    f"normal along {_fmt(tuple(np.round(z, 4)))} in the segment; expected the "
-                    "segment's z axis (a planarcontact's normal is the +z axis of its segment; "
-                    "use pointcontact tasks for other normals)"
-                ))
-                continue
-            points.append(tuple(float(c) for c in p))
-        if not offsets and "frame" in self.fields:
-            corners = self.ctx.model.contact_corners(self.fields["frame"])
-            if corners is not None:
-                points = [tuple(float(c) for c in row) for row in np.asarray(corners)]
-            else:
-                self.error(None, (
-                    f"{self.what} has no contact point; expected one <offset x=\"..\" "
-                    f"y=\"..\" z=\"..\"/> per point (robot '{self.ctx.model.name}' declares no "
-                    f"corners for '{self.fields['frame']}')"
-                ))
-        if points:
-            self.fields["points"] = tuple(points)
-        self.read_weights(6, "no-motion row (3 linear, 3 angular)")
+    def flip(self, q_wxyz: tuple) -> tuple:
+        """OCRA's contact frame (z into the environment) to ours: turn by pi about its x
+        axis."""
+        return _flip(q_wxyz)
 
 
 def _flip(q_wxyz: tuple) -> tuple:
@@ -923,7 +796,7 @@ def load_taskset(source: str | bytes | Path, model: RobotModel) -> TaskSet:
     ctx.file_degrees = root.get("angles") == "degrees"
 
     specs: list[TaskSpec] = []
-    readers: dict[str, _TaskReader] = {}
+    readers: dict[str, TaskReader] = {}
     names: dict[str, int] = {}
     limits: LimitsSpec | None = None
     limits_line: int | None = None
@@ -951,17 +824,17 @@ def load_taskset(source: str | bytes | Path, model: RobotModel) -> TaskSet:
         raw = el.get("type")
         if raw is None or el in skipped:
             continue
-        type_, how = resolve_type(raw)
-        if type_ is None:
-            candidates = list(TASK_TYPES) + list(TYPE_ALIASES)
+        desc, how = resolve_type_name(raw)
+        if desc is None:
+            known, alias_names = task_type_names(), list(aliases())
             ctx.error(el, f"unknown task type '{raw}' of task '{name}'; expected one of "
-                      f"{', '.join(TASK_TYPES)}, or the aliases {', '.join(TYPE_ALIASES)} "
-                      f"(case-insensitive){_suggest(raw.lower(), candidates)}")
+                      f"{', '.join(known)}, or the aliases {', '.join(alias_names)} "
+                      f"(case-insensitive){_suggest(raw.lower(), [*known, *alias_names])}")
             continue
         if how == "legacy":
             ctx.warn(el.sourceline, f"task type '{raw}' is OCRA's legacy name; write "
-                     f"type=\"{type_}\"", DeprecationWarning)
-        reader = _TaskReader(ctx, el, type_)
+                     f"type=\"{desc.name}\"", DeprecationWarning)
+        reader = TaskReader(ctx, el, desc)
         reader.legacy = how == "legacy"
         spec = reader.read()
         if spec is not None:
@@ -977,7 +850,7 @@ def load_taskset(source: str | bytes | Path, model: RobotModel) -> TaskSet:
 
 
 def _cross_checks(
-    ctx: _Context, specs: list[TaskSpec], readers: dict[str, _TaskReader],
+    ctx: _Context, specs: list[TaskSpec], readers: dict[str, TaskReader],
     names: dict[str, int],
 ) -> None:
     """Checks between tasks: references, and contacts that would over-constrain a body."""
@@ -992,7 +865,7 @@ def _cross_checks(
                     f"file; expected one of {expected_phrase(all_names)}"
                     f"{_suggest(other, all_names)}"
                 ))
-        if spec.type == "force" and spec.contact is not None:
+        if task_type(spec.type).needs_contact and spec.contact is not None:
             contacts = [s.name for s in specs if s.is_contact]
             target = by_name.get(spec.contact)
             if target is None or not target.is_contact:
@@ -1003,7 +876,7 @@ def _cross_checks(
                 expected = (f"one of {expected_phrase(contacts)}" if contacts
                             else "the name of a contact task (the file has none)")
                 ctx.error(reader.contact_line, (
-                    f"<contact>{spec.contact}</contact> of force task '{spec.name}' {what}; "
+                    f"<contact>{spec.contact}</contact> of {spec.type} task '{spec.name}' {what}; "
                     f"expected {expected}{_suggest(spec.contact, contacts)}"
                 ))
     # contacts: no-motion rows of one rigid body must stay independent

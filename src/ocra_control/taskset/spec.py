@@ -25,10 +25,16 @@ a spec came from; they take no part in equality, so that ``load(dump(specs)) == 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field, fields
 from typing import Any
 
 from ocra_utils import InvalidValueError
+
+# Importing the task packages registers the built-in task types.
+from .. import contacts as _contacts  # noqa: F401
+from .. import tasks as _tasks  # noqa: F401
+from ..tasks.description import TaskType, task_type, task_types
 
 __all__ = [
     "CONTACT_TYPES",
@@ -40,22 +46,13 @@ __all__ = [
     "TaskSpec",
 ]
 
-#: Canonical task types, in the order the documentation lists them.
-TASK_TYPES = (
-    "cartesian", "pose", "orientation", "com", "fullposture", "partialposture",
-    "pointcontact", "planarcontact", "torque", "force",
-)
-#: Types whose rows are accelerations of the robot (servoed with kp, kd).
-MOTION_TYPES = ("cartesian", "pose", "orientation", "com", "fullposture", "partialposture")
-#: Contact types (force unknowns, friction pyramids, no-motion rows).
-CONTACT_TYPES = ("pointcontact", "planarcontact")
-#: Types attached to a frame of the robot (a ``<segment>``).
-FRAME_TYPES = ("cartesian", "pose", "orientation", "pointcontact", "planarcontact")
-
-_DEFAULT_KP = {t: 10.0 for t in MOTION_TYPES} | {
-    "pointcontact": 0.0, "planarcontact": 0.0, "torque": 0.0, "force": 0.0,
-}
-_DEFAULT_WEIGHT = {t: 1.0 for t in TASK_TYPES} | {"pointcontact": 1e4, "planarcontact": 1e4}
+#: The built-in task types, in the order the documentation lists them (the registry,
+#: :func:`ocra_control.tasks.description.task_types`, also has the types users register).
+TASK_TYPES = tuple(t.name for t in task_types())
+#: Built-in types whose rows are accelerations of the robot (servoed with kp, kd).
+MOTION_TYPES = tuple(t.name for t in task_types() if t.kind == "motion")
+#: Built-in contact types (force unknowns, friction pyramids, no-motion rows).
+CONTACT_TYPES = tuple(t.name for t in task_types() if t.is_contact)
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -67,7 +64,7 @@ class TaskSpec:
 
     Attributes:
         name: unique task name.
-        type: one of :data:`TASK_TYPES`.
+        type: a registered task type (:func:`~ocra_control.tasks.description.task_types`).
         frame: the robot frame (``<segment>``) of frame tasks and contacts, else ``None``.
         offset: point in ``frame`` [m] (frame tasks, point contacts).
         offset_orientation: rotation of the controlled/contact frame in ``frame``,
@@ -97,6 +94,8 @@ class TaskSpec:
         no_motion: whether the contact has no-motion rows at all.
         contact: the contact task a force task acts on.
         components: the wrench components a force task servos.
+        extra: the fields of task types that the common ones above do not cover (a user's
+            task type reads, builds and writes them; e.g. ``{"reference": "l_sole"}``).
         source, line: where the spec was read (not compared).
     """
 
@@ -129,47 +128,49 @@ class TaskSpec:
     no_motion: bool = True
     contact: str | None = None
     components: str = "fx fy fz"
+    extra: dict[str, Any] = field(default_factory=dict)
     source: str = field(default="<python>", compare=False)
     line: int | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
-        if self.type not in TASK_TYPES:
-            raise InvalidValueError(
-                f"task spec {self.name!r}: unknown type {self.type!r}; expected one of "
-                + ", ".join(TASK_TYPES)
-            )
+        try:
+            desc = task_type(self.type)
+        except InvalidValueError as exc:
+            raise InvalidValueError(f"task spec {self.name!r}: {exc}") from None
+        self.type = desc.name
         if self.kp is None:
-            self.kp = _DEFAULT_KP[self.type]
+            self.kp = desc.default_kp
         if self.kd is None:
-            servo = self.type not in ("torque", "force")  # those have no damping gain
-            self.kd = 2.0 * math.sqrt(self.kp) if servo and self.kp > 0 else 0.0
+            self.kd = desc.default_kd(self.kp)
         if self.weight is None:
-            self.weight = _DEFAULT_WEIGHT[self.type]
+            self.weight = desc.default_weight
 
     # ------------------------------------------------------------------ helpers
     @property
+    def description(self) -> TaskType:
+        """The registered description of this spec's type."""
+        return task_type(self.type)
+
+    @property
     def is_contact(self) -> bool:
-        """Whether this is a point or planar contact."""
-        return self.type in CONTACT_TYPES
+        """Whether this is a contact (a point or planar contact, or a user contact type)."""
+        return task_type(self.type).is_contact
 
     @property
     def kd_is_critical(self) -> bool:
         """Whether ``kd`` is its default: ``2 sqrt(kp)`` (it then follows ``kp``), 0 for
-        torque and force tasks."""
-        servo = self.type not in ("torque", "force")
-        return self.kd == (2.0 * math.sqrt(self.kp) if servo and self.kp > 0 else 0.0)
+        types without a servo (torque and force tasks)."""
+        return self.kd == task_type(self.type).default_kd(self.kp)
+
+    def label(self) -> str:
+        """A short display label of what the task acts on (frame, CoM, joints, contact)."""
+        return task_type(self.type).label(self)
 
     def target(self) -> str:
-        """A short label of what the task acts on (frame, CoM, joints, contact), for tables."""
-        if self.frame is not None:
-            return self.frame
-        if self.type == "com":
-            return "CoM"
-        if self.type == "force":
-            return f"contact {self.contact}"
-        if self.joints is None:
-            return "all joints"
-        return f"{len(self.joints)} joints"
+        """Deprecated: :meth:`label` (this returned a display label, not a target)."""
+        warnings.warn("TaskSpec.target() is deprecated: it is a display label, call "
+                      "TaskSpec.label()", DeprecationWarning, stacklevel=2)
+        return self.label()
 
     def as_dict(self) -> dict[str, Any]:
         """The fields as a plain dict (``source`` and ``line`` included)."""

@@ -1,0 +1,447 @@
+"""What a task type is, said once: the registry of task-type descriptions.
+
+Every task type describes itself with one :class:`TaskType`, next to its class, in its own
+module (``tasks/position.py`` describes ``cartesian``, ``contacts/point_contact.py``
+describes ``pointcontact``...). The description is the only place that says:
+
+* its XML type name, aliases and OCRA legacy names;
+* the ``<params>`` attributes and child elements it takes (with their XSD types: the
+  task-set schema is generated from the registry, see
+  :func:`ocra_control.taskset.parser.schema_text`);
+* how its XML is read into a :class:`~ocra_control.taskset.spec.TaskSpec` (``read``), how a
+  spec becomes a task (``build``), how a task is read back into spec fields (``to_spec``)
+  and how a spec is written as XML (``write``);
+* its desired-state form (:class:`DesiredForm`: what a client sends to move the target:
+  field names, shapes, units, frames);
+* its default gains and weight, and a short display label of what it acts on.
+
+The task-set parser, builder and dumper, ``ocra-taskset`` and the server protocol walk the
+registry (:func:`task_types`, :func:`task_type`, :func:`description_of`); none of them names a
+task type. To add a task type, write one module with the task class and its description and
+call :func:`register_task_type` at import (see ``docs/extending.md``). The built-in types are
+registered when :mod:`ocra_control.tasks` and :mod:`ocra_control.contacts` are imported; a
+user's module registers its type when it is imported (import it before loading task sets).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from ocra_utils import DuplicateNameError, InvalidValueError, close_matches
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from .base import Task
+
+__all__ = [
+    "COMMON_PARAMS",
+    "SERVO_PARAMS",
+    "BuildContext",
+    "DesiredField",
+    "DesiredForm",
+    "TaskType",
+    "description_of",
+    "register_task_type",
+    "task_type",
+    "task_type_names",
+    "task_types",
+    "unregister_task_type",
+]
+
+#: ``<params>`` attributes every task type takes, with their XSD types.
+COMMON_PARAMS: Mapping[str, str] = MappingProxyType({
+    "weight": "nonNegative", "hierarchyLevel": "level", "active": "xs:boolean",
+    "transition": "nonNegative", "usesYarp": "xs:boolean",
+})
+#: The servo gains of motion tasks and contacts (``kp`` [1/s^2], ``kd`` [1/s]).
+SERVO_PARAMS: Mapping[str, str] = MappingProxyType({"kp": "nonNegative", "kd": "nonNegative"})
+#: Child elements every task type takes (``<params>`` and ``<priority>``).
+COMMON_ELEMENTS: Mapping[str, str] = MappingProxyType({
+    "params": "paramsType", "priority": "priorityType",
+})
+
+#: The kinds of task: which unknowns its rows act on, and how the tools treat it.
+KINDS = ("motion", "contact", "torque", "force")
+
+
+@dataclass(frozen=True)
+class DesiredField:
+    """One field of a desired state, as a client sends it.
+
+    Attributes:
+        name: the key (``"position"``, ``"orientation"``, ``"posture"``...).
+        shape: the array shape; ``"n"`` stands for a size known from the task (its joints,
+            its rows).
+        unit: SI unit (``"m"``, ``"rad"``, ``"N, Nm"``, ``"-"`` for a quaternion).
+        doc: the frame and convention (e.g. world axes, quaternion ``x y z w``).
+    """
+
+    name: str
+    shape: tuple[int | str, ...]
+    unit: str
+    doc: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain data for the wire: ``{"name", "shape", "unit", "doc"}``."""
+        return {"name": self.name, "shape": list(self.shape), "unit": self.unit,
+                "doc": self.doc}
+
+
+@dataclass(frozen=True)
+class DesiredForm:
+    """What a client sends to move a task's target (``task.set_desired(**fields)``).
+
+    Attributes:
+        fields: the target fields (all optional in a message: a missing field is kept).
+        velocity: the velocity reference's field (shape, unit), or ``None`` if the task takes
+            none; sent as ``velocity``.
+        acceleration: the acceleration reference's field, or ``None``; sent as
+            ``acceleration``.
+        doc: one line on the form.
+    """
+
+    fields: tuple[DesiredField, ...]
+    velocity: DesiredField | None = None
+    acceleration: DesiredField | None = None
+    doc: str = ""
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Every key a message may carry: the fields, then velocity and acceleration."""
+        extra = tuple(f.name for f in (self.velocity, self.acceleration) if f is not None)
+        return tuple(f.name for f in self.fields) + extra
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain data for the wire."""
+        return {
+            "fields": [f.as_dict() for f in self.fields],
+            "velocity": None if self.velocity is None else self.velocity.as_dict(),
+            "acceleration": None if self.acceleration is None else self.acceleration.as_dict(),
+            "doc": self.doc,
+        }
+
+
+@dataclass
+class BuildContext:
+    """What :attr:`TaskType.build` may use besides the spec.
+
+    Attributes:
+        model: the robot (to fill held joint targets).
+        dt: the control period [s] (force servos integrate over it).
+        contacts: contacts already built or in the controller, by name.
+    """
+
+    model: RobotModel
+    dt: float = 1e-3
+    contacts: Mapping[str, Any] = field(default_factory=dict)
+
+
+class SpecError(ValueError):
+    """A spec that cannot become a task (the builder reports it with its line)."""
+
+
+@dataclass(frozen=True)
+class TaskType:
+    """The one description of a task type (see the module docstring).
+
+    Attributes:
+        name: the canonical XML type name (lower case), e.g. ``"cartesian"``.
+        classes: the task classes of this type (the first is the one ``build`` makes);
+            :func:`description_of` finds a task's type by them.
+        kind: ``"motion"``, ``"contact"``, ``"torque"`` or ``"force"`` (which unknowns the
+            rows act on; contacts add force unknowns).
+        read: ``read(reader)`` reads the type's own XML into ``reader.fields`` (spec fields);
+            ``reader`` is the parser's task reader (see
+            :class:`ocra_control.taskset.parser.TaskReader`: ``read_segment``, ``pose``,
+            ``frame_task``, ``read_weights``, ``children``, ``fields``, ``error``...).
+        build: ``build(spec, ctx)`` -> the task (raise :class:`SpecError` with a sentence).
+        to_spec: ``to_spec(task)`` -> the type's spec fields of a task's current settings.
+        write: ``write(spec, writer)`` writes the type's own XML (``writer.params`` is the
+            ``<params>`` dict, ``writer.sub(tag, text, **attrs)`` adds a child element).
+        desired: the desired-state form (what a client sends).
+        label: ``label(spec)`` -> a short display label of what the task acts on.
+        aliases: other type names (read without a warning).
+        legacy: OCRA's pre-2016 ``*TaskManager`` names (read with a DeprecationWarning).
+        params: the ``<params>`` attributes of this type beyond :data:`COMMON_PARAMS`
+            (``{name: XSD type}``; servo types include :data:`SERVO_PARAMS`).
+        elements: the child elements beyond ``<params>`` and ``<priority>``
+            (``{tag: XSD type}``).
+        repeatable: elements that may appear more than once.
+        default_kp: ``kp`` when the file gives none.
+        default_weight: ``weight`` when the file gives none.
+        needs_contact: built after the contacts (it acts on one, by ``spec.contact``).
+        notes: ``notes(spec)`` -> extra words for ``ocra-taskset check``'s table.
+        doc: one line for documentation and the wire.
+        rank: order of the built-in types in listings (user types come after, in
+            registration order).
+    """
+
+    name: str
+    classes: tuple[type, ...]
+    kind: str
+    read: Callable[[Any], None]
+    build: Callable[[Any, BuildContext], Task]
+    to_spec: Callable[[Any], dict[str, Any]]
+    write: Callable[[Any, Any], None]
+    desired: DesiredForm
+    label: Callable[[Any], str]
+    aliases: tuple[str, ...] = ()
+    legacy: tuple[str, ...] = ()
+    params: Mapping[str, str] = field(default_factory=dict)
+    elements: Mapping[str, str] = field(default_factory=dict)
+    repeatable: frozenset[str] = frozenset()
+    default_kp: float = 10.0
+    default_weight: float = 1.0
+    needs_contact: bool = False
+    notes: Callable[[Any], list[str]] | None = None
+    doc: str = ""
+    rank: int = 1000
+
+    def __post_init__(self) -> None:
+        if not self.name or self.name != self.name.lower() or not self.name.isidentifier():
+            raise InvalidValueError(f"task type name {self.name!r}: expected a lower-case "
+                                    "identifier such as 'relposition'")
+        if self.kind not in KINDS:
+            raise InvalidValueError(f"task type {self.name!r}: kind {self.kind!r}; expected "
+                                    f"one of {', '.join(KINDS)}")
+        if not self.classes:
+            raise InvalidValueError(f"task type {self.name!r}: expected at least one class")
+
+    @property
+    def servo(self) -> bool:
+        """Whether the type has the ``kp``/``kd`` servo (motion tasks and contacts)."""
+        return self.kind in ("motion", "contact")
+
+    @property
+    def is_contact(self) -> bool:
+        """Whether the type is a contact (force unknowns, friction cone, no-motion rows)."""
+        return self.kind == "contact"
+
+    @property
+    def all_params(self) -> dict[str, str]:
+        """Every ``<params>`` attribute this type takes, with its XSD type."""
+        return {**COMMON_PARAMS, **self.params}
+
+    @property
+    def all_elements(self) -> dict[str, str]:
+        """Every child element this type takes, with its XSD type."""
+        return {**COMMON_ELEMENTS, **self.elements}
+
+    def default_kd(self, kp: float) -> float:
+        """``kd`` when none is given: ``2 sqrt(kp)`` for servo types, else 0."""
+        return 2.0 * math.sqrt(kp) if self.servo and kp > 0 else 0.0
+
+    def describe(self) -> dict[str, Any]:
+        """Plain data for the wire and documentation: name, aliases, kind, params, elements,
+        desired-state form, defaults."""
+        return {
+            "type": self.name, "aliases": list(self.aliases), "kind": self.kind,
+            "params": sorted(self.all_params), "elements": sorted(self.all_elements),
+            "desired": self.desired.as_dict(), "default_kp": self.default_kp,
+            "default_weight": self.default_weight, "doc": self.doc,
+        }
+
+
+_REGISTRY: dict[str, TaskType] = {}
+_NAMES: dict[str, tuple[str, str]] = {}  # any accepted spelling -> (type, "", alias, legacy)
+_ORDER: list[str] = []
+
+
+def register_task_type(description: TaskType, *, replace: bool = False) -> TaskType:
+    """Make a task type known to the parser, builder, dumper, ``ocra-taskset`` and the server.
+
+    Call it once, at import of the module that defines the task class. Returns the
+    description (so ``DESCRIPTION = register_task_type(TaskType(...))`` reads well).
+
+    Raises:
+        DuplicateNameError: the name or an alias is another type's, or a ``<params>``
+            attribute or element is declared with another XSD type than a registered type's
+            (unless ``replace`` and it is the same type name).
+    """
+    if not isinstance(description, TaskType):
+        raise InvalidValueError(f"register_task_type: expected a TaskType, got "
+                                f"{type(description).__name__}")
+    name = description.name
+    if name in _REGISTRY and not replace:
+        raise DuplicateNameError(f"task type {name!r} is already registered (by "
+                                 f"{_REGISTRY[name].classes[0].__module__}); expected a new "
+                                 "name, or replace=True")
+    spellings = [(name, ""), *((a.lower(), "alias") for a in description.aliases),
+                 *((n.lower(), "legacy") for n in description.legacy)]
+    for spelling, _ in spellings:
+        owner = _NAMES.get(spelling)
+        if owner is not None and owner[0] != name:
+            raise DuplicateNameError(f"task type {name!r}: the name {spelling!r} is already "
+                                     f"task type {owner[0]!r}'s; expected a new name")
+    others = [t for t in _REGISTRY.values() if t.name != name]
+    for what, mine, theirs in (
+        ("<params> attribute", description.all_params, lambda t: t.all_params),
+        ("element", description.all_elements, lambda t: t.all_elements),
+    ):
+        for key, xsd in mine.items():
+            for other in others:
+                got = theirs(other).get(key)
+                if got is not None and got != xsd:
+                    raise DuplicateNameError(
+                        f"task type {name!r}: {what} {key!r} has XSD type {xsd!r}, but task "
+                        f"type {other.name!r} declares it as {got!r}; expected the same type "
+                        "(one schema serves every task type)"
+                    )
+    if name in _REGISTRY:
+        unregister_task_type(name)
+    _REGISTRY[name] = description
+    for spelling, how in spellings:
+        _NAMES[spelling] = (name, how)
+    _ORDER.append(name)
+    _ORDER.sort(key=lambda n: (_REGISTRY[n].rank, _ORDER.index(n) if n in _ORDER else 0))
+    return description
+
+
+def unregister_task_type(name: str) -> None:
+    """Forget a task type (tests; a module reloaded during development)."""
+    _REGISTRY.pop(name, None)
+    for spelling in [s for s, (n, _) in _NAMES.items() if n == name]:
+        del _NAMES[spelling]
+    if name in _ORDER:
+        _ORDER.remove(name)
+
+
+def task_types() -> tuple[TaskType, ...]:
+    """Every registered description, built-in types first (in documentation order)."""
+    return tuple(_REGISTRY[n] for n in _ORDER)
+
+
+def task_type_names() -> tuple[str, ...]:
+    """The canonical names of every registered type."""
+    return tuple(_ORDER)
+
+
+def resolve_type_name(raw: str) -> tuple[TaskType | None, str]:
+    """``(description or None, how it was matched: "", "alias" or "legacy")`` for a type
+    name as a file spells it (case-insensitive; legacy names with or without ``wOcra``)."""
+    low = raw.strip().lower()
+    hit = _NAMES.get(low)
+    if hit is None and low.startswith("wocra"):
+        hit = _NAMES.get(low[len("wocra"):])
+        if hit is not None and hit[1] != "legacy":
+            hit = None
+    if hit is None:
+        return None, ""
+    return _REGISTRY[hit[0]], hit[1]
+
+
+def task_type(name: str) -> TaskType:
+    """The description of a type by its name, an alias or a legacy name.
+
+    Raises:
+        InvalidValueError: no such type (with close matches).
+    """
+    found, _ = resolve_type_name(name) if isinstance(name, str) else (None, "")
+    if found is None:
+        near = close_matches(str(name), [s for s, (_, how) in _NAMES.items() if how != "legacy"])
+        hint = f" (did you mean {', '.join(repr(n) for n in near)}?)" if near else ""
+        raise InvalidValueError(f"unknown type {name!r}; expected one of "
+                                f"{', '.join(_ORDER)}{hint}")
+    return found
+
+
+def aliases() -> dict[str, str]:
+    """``{alias: type}`` of every registered alias."""
+    return {s: n for s, (n, how) in _NAMES.items() if how == "alias"}
+
+
+def description_of(task: Task) -> TaskType:
+    """The description of a task object (by its class, most derived first).
+
+    Raises:
+        InvalidValueError: the task's class belongs to no registered type.
+    """
+    for cls in type(task).__mro__:
+        for desc in _REGISTRY.values():
+            if cls in desc.classes:
+                return desc
+    raise InvalidValueError(
+        f"task {getattr(task, 'name', task)!r} of type {type(task).__name__} has no XML form "
+        "(no registered task type); expected a task of ocra_control.tasks or "
+        "ocra_control.contacts, or a class registered with register_task_type"
+    )
+
+
+# ====================================================================== helpers for build
+def spec_offset(spec: Any) -> np.ndarray | pin.SE3:
+    """A spec's offset: a point [m], or an SE3 when ``offset_orientation`` is not identity."""
+    p = np.array(spec.offset, dtype=float)
+    if tuple(spec.offset_orientation) == (1.0, 0.0, 0.0, 0.0):
+        return p
+    w, x, y, z = spec.offset_orientation
+    return pin.SE3(pin.Quaternion(w, x, y, z).normalized().matrix(), p)
+
+
+def spec_rotation(q_wxyz: Iterable[float]) -> np.ndarray:
+    """The rotation matrix of a spec quaternion ``(w, x, y, z)``."""
+    w, x, y, z = (float(c) for c in q_wxyz)
+    return pin.Quaternion(w, x, y, z).normalized().matrix()
+
+
+def matrix_wxyz(R: np.ndarray) -> tuple[float, float, float, float]:
+    """A rotation matrix as a spec quaternion ``(w, x, y, z)``."""
+    q = pin.Quaternion(np.asarray(R, dtype=float))
+    return (float(q.w), float(q.x), float(q.y), float(q.z))
+
+
+def common_kwargs(spec: Any) -> dict[str, Any]:
+    """``weight`` (scalar or per row), ``level`` and ``active`` of a spec, as task keywords."""
+    weight = np.array(spec.weights, dtype=float) if spec.weights is not None else spec.weight
+    return {"weight": weight, "level": spec.level, "active": spec.active}
+
+
+def servo_kwargs(spec: Any) -> dict[str, Any]:
+    """``kp`` and ``kd`` of a spec (``kd=None`` when it is the critical default)."""
+    return {"kp": spec.kp, "kd": None if spec.kd_is_critical else spec.kd}
+
+
+def scalar(value: Any, what: str, task: str) -> float:
+    """One number for a gain the XML writes once per task (refuses per-row values)."""
+    from ocra_utils import TaskSetError
+
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.size and np.all(arr == arr[0]):
+        return float(arr[0])
+    raise TaskSetError(
+        f"task {task!r}: {what} differs between rows ({arr.tolist()}); the XML format has one "
+        f"{what} per task, expected a scalar"
+    )
+
+
+def servo_fields(task: Any) -> dict[str, float]:
+    """``kp`` and ``kd`` of a motion task, for its spec."""
+    return {"kp": scalar(task.kp, "kp", task.name), "kd": scalar(task.kd, "kd", task.name)}
+
+
+def frame_fields(task: Any) -> dict[str, Any]:
+    """``frame``, ``offset`` and ``offset_orientation`` of a frame task, for its spec."""
+    return {"frame": task.frame, "offset": tuple(float(c) for c in task.offset),
+            "offset_orientation": matrix_wxyz(task.offset_rotation)}
+
+
+def vec(values: Any) -> tuple[float, ...] | None:
+    """A tuple of floats (``None`` stays ``None``)."""
+    return None if values is None else tuple(float(c) for c in values)
+
+
+POSITION = DesiredField("position", (3,), "m", "world frame")
+ORIENTATION = DesiredField("orientation", (4,), "-",
+                           "world frame, unit quaternion x y z w (or a 3x3 rotation)")
+LINEAR_RATE = DesiredField("velocity", (3,), "m/s", "world frame")
+LINEAR_ACC = DesiredField("acceleration", (3,), "m/s^2", "world frame")
+TWIST = DesiredField("velocity", (6,), "m/s, rad/s",
+                     "world-aligned [linear; angular] (3 values: the part of the task)")
+SPATIAL_ACC = DesiredField("acceleration", (6,), "m/s^2, rad/s^2",
+                           "world-aligned [linear; angular] (3 values: the part of the task)")
