@@ -4,6 +4,7 @@
 
     ocra-taskset check FILE [--robot icub|icub-fixed|panda|PATH.urdf] [--cycle]
     ocra-taskset show FILE [--robot ...] [--xml]
+    ocra-taskset check FILE --import my_tasks      # a module that registers its own types
 
 ``check`` validates the file (syntax, schema, names on the robot) and prints one line per
 task: name, type, frame, level, weight, gains. ``--cycle`` also adds the tasks to a weighted
@@ -174,6 +175,9 @@ def _parser() -> argparse.ArgumentParser:
         s.add_argument("--variant", help="icub-models variant (default iCubGazeboV2_5)")
         s.add_argument("--fixed-base", action="store_true",
                        help="fix the base of the robot (URDF robots, or iCub)")
+        s.add_argument("--import", dest="imports", action="append", default=[],
+                       metavar="MODULE", help="import MODULE first (a module that registers "
+                       "task types of its own, see docs/extending.md); repeatable")
         if name == "check":
             s.add_argument("--cycle", action="store_true",
                            help="also run one control cycle at the home posture")
@@ -198,6 +202,14 @@ def main(argv: Sequence[str] | None = None, *, out: TextIO | None = None,
 
 
 def _run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    import importlib
+
+    for module in args.imports:
+        try:
+            importlib.import_module(module)
+        except ImportError as exc:
+            print(f"ocra-taskset: cannot import {module!r} (--import): {exc}", file=err)
+            return 1
     robot_name = args.robot or _robot_of(args.file) or "icub"
     try:
         model = load_robot(robot_name, variant=args.variant, fixed_base=args.fixed_base)

@@ -1,4 +1,8 @@
-"""Tasks: one class per task type (see each module for its equations)."""
+"""Tasks: one class per task type (see each module for its equations).
+
+Each task module also holds its type's description (:mod:`.description`), registered when
+the module is imported: importing this package registers the built-in types.
+"""
 
 from .base import MotionTask, Task
 from .com import CoMTask
@@ -7,6 +11,7 @@ from .orientation import OrientationTask
 from .pose import PoseTask
 from .position import PositionTask
 from .posture import FullPostureTask, PartialPostureTask
+from .relative_position import RelativePositionTask
 from .torque import TorqueTask
 
 CartesianTask = PositionTask  # OCRA's name
@@ -21,6 +26,7 @@ __all__ = [
     "PartialPostureTask",
     "PoseTask",
     "PositionTask",
+    "RelativePositionTask",
     "Task",
     "TorqueTask",
 ]

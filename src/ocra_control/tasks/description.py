@@ -278,8 +278,8 @@ def register_task_type(description: TaskType, *, replace: bool = False) -> TaskT
     for spelling, _ in spellings:
         owner = _NAMES.get(spelling)
         if owner is not None and owner[0] != name:
-            raise DuplicateNameError(f"task type {name!r}: the name {spelling!r} is already "
-                                     f"task type {owner[0]!r}'s; expected a new name")
+            raise DuplicateNameError(f"task type {name!r}: the name {spelling!r} is taken by "
+                                     f"task type {owner[0]!r}; expected a new name")
     others = [t for t in _REGISTRY.values() if t.name != name]
     for what, mine, theirs in (
         ("<params> attribute", description.all_params, lambda t: t.all_params),

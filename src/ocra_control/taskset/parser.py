@@ -683,6 +683,10 @@ class TaskReader:
             f["no_motion"] = self.flag(p, "noMotion")
         return p.get("normal", default_normal)
 
+    def suggest(self, name: str, candidates: list[str] | tuple[str, ...]) -> str:
+        """`` (did you mean 'x'?)`` with the close matches of ``name``, or ``""``."""
+        return _suggest(name, candidates)
+
     def flip(self, q_wxyz: tuple) -> tuple:
         """OCRA's contact frame (z into the environment) to ours: turn by pi about its x
         axis."""

@@ -1,0 +1,297 @@
+"""The task-type registry: a new type from one module works in Python, XML, dump and CLI.
+
+``relposition`` (``ocra_control/tasks/relative_position.py``) is the shipped proof; a type
+defined in this test module (``_Height``) shows that a user's module registers its own type,
+schema included, with no edit of the library.
+"""
+
+from __future__ import annotations
+
+import io
+import warnings
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ocra_control import PlanarContact, WocraController, add_taskset, dump_taskset, load_taskset
+from ocra_control.tasks import FullPostureTask, RelativePositionTask
+from ocra_control.tasks import description as d
+from ocra_control.tasks.base import MotionTask
+from ocra_control.taskset.parser import schema_path, schema_text
+from ocra_icub import taskset_cli
+from ocra_utils import DuplicateNameError, InvalidValueError, TaskSetError
+from tests.conftest import random_state
+from tests.control.test_tasks import EPS
+
+RELPOS_XML = """<taskset robot="iCubGazeboV2_5">
+  <task name="l_sole" type="planarcontact"><segment>l_sole</segment></task>
+  <task name="r_sole" type="planarcontact"><segment>r_sole</segment></task>
+  <task name="com" type="com"><params kp="50" weight="10"/></task>
+  <task name="posture" type="fullposture"><params kp="10" weight="0.01"/></task>
+  <task name="hand" type="relposition">
+    <params kp="40" weight="5"/>
+    <segment>r_hand</segment>
+    <reference>chest</reference>
+    <offset x="0.02" y="0" z="0"/>
+    <desired x="0.25" y="-0.2" z="-0.1"/>
+  </task>
+</taskset>
+"""
+
+
+# ====================================================================== the shipped type
+def _fd_check(task, q, v, rng):
+    model = task.model
+    dq = rng.normal(size=model.nv)
+    model.update(q, v)
+    task.update()
+    J = task.jacobian
+    vals = []
+    for s in (1, -1):
+        model.update(pin.integrate(model.model, q, s * EPS * dq), v)
+        vals.append(task.current_position())
+    np.testing.assert_allclose(J @ dq, (vals[0] - vals[1]) / (2 * EPS), atol=2e-6)
+    rates = []
+    for s in (1, -1):
+        model.update(pin.integrate(model.model, q, s * EPS * v), v)
+        task.update()
+        rates.append(task.jacobian @ v)
+    model.update(q, v)
+    task.update()
+    np.testing.assert_allclose(task.drift, (rates[0] - rates[1]) / (2 * EPS), atol=2e-5)
+    # the velocity error is the rate of the position: r' = J v
+    np.testing.assert_allclose(-task.error_rate, J @ v, atol=1e-9)
+
+
+def test_relative_position_jacobian_and_drift(icub):
+    task = RelativePositionTask("hand", "r_hand", "chest", offset=[0.05, 0.02, -0.01])
+    task.bind(icub)
+    rng = np.random.default_rng(11)
+    for _ in range(3):
+        q, v = random_state(icub, rng)
+        _fd_check(task, q, v, rng)
+
+
+def test_relative_position_converges_in_python(panda):
+    ctrl = WocraController(panda)
+    task = RelativePositionTask("tcp", "panda_hand_tcp", "panda_link2", kp=100.0)
+    ctrl.add_task(task)
+    ctrl.add_task(FullPostureTask("posture", kp=10.0, weight=1e-3))
+    q, v = panda.home.copy(), np.zeros(panda.nv)
+    panda.update(q, v)
+    target = task.current_position() + np.array([0.05, -0.03, 0.02])
+    task.set_desired(target)
+    for _ in range(1500):
+        panda.update(q, v)
+        result = ctrl.compute()
+        assert result.ok
+        v = v + result.dv * 1e-3
+        q = pin.integrate(panda.model, q, v * 1e-3)
+    panda.update(q, v)
+    assert np.linalg.norm(task.current_position() - target) < 2e-3
+
+
+def test_relative_position_in_xml_dump_and_back(icub):
+    specs = load_taskset(RELPOS_XML, icub)
+    spec = specs.get("hand")
+    assert spec.type == "relposition" and spec.frame == "r_hand"
+    assert spec.extra == {"reference": "chest"} and spec.desired_position == (0.25, -0.2, -0.1)
+    assert spec.offset == (0.02, 0.0, 0.0) and spec.kp == 40.0 and spec.label() == \
+        "r_hand from chest"
+    ctrl = WocraController(icub)
+    tasks = add_taskset(ctrl, specs)
+    hand = tasks[-1]
+    assert isinstance(hand, RelativePositionTask) and hand.reference == "chest"
+    icub.update(icub.home, np.zeros(icub.nv))
+    assert ctrl.compute().ok
+    text = dump_taskset(ctrl)
+    assert "<reference>chest</reference>" in text
+    again = load_taskset(text, icub)
+    assert again.get("hand") == specs.get("hand")
+    assert load_taskset(dump_taskset(specs), icub) == specs
+
+
+def test_relative_position_errors_name_the_problem(icub):
+    bad = RELPOS_XML.replace("<reference>chest</reference>", "<reference>chets</reference>")
+    with pytest.raises(TaskSetError, match=r"unknown reference 'chets'.*did you mean 'chest'"):
+        load_taskset(bad, icub)
+    none = RELPOS_XML.replace("<reference>chest</reference>", "")
+    with pytest.raises(TaskSetError, match="has no <reference>"):
+        load_taskset(none, icub)
+    stray = RELPOS_XML.replace('<task name="com" type="com">',
+                               '<task name="com" type="com"><reference>chest</reference>')
+    with pytest.raises(TaskSetError, match="<reference> does not apply to a com task"):
+        load_taskset(stray, icub)
+
+
+def test_relative_position_in_ocra_taskset_check(tmp_path):
+    path = tmp_path / "relpos.xml"
+    path.write_text(RELPOS_XML)
+    out, err = io.StringIO(), io.StringIO()
+    assert taskset_cli.main(["check", str(path), "--cycle"], out=out, err=err) == 0, \
+        err.getvalue()
+    table = out.getvalue()
+    assert "relposition" in table and "r_hand from chest" in table
+    assert "one control cycle at the home posture: ok" in table
+
+
+# ====================================================================== the registry
+def test_shipped_schema_is_the_generated_one():
+    builtin = [t for t in d.task_types() if t.classes[0].__module__.startswith("ocra_control")]
+    assert schema_text(builtin) == schema_path().read_text(encoding="utf-8"), (
+        "schema.xsd differs from the registry; regenerate it with "
+        "`python -c 'from ocra_control.taskset.parser import *; "
+        "schema_path().write_text(schema_text())'`"
+    )
+
+
+def test_every_type_has_a_complete_description():
+    for t in d.task_types():
+        assert t.name in d.task_type_names()
+        assert d.task_type(t.name) is t
+        for alias in t.aliases:
+            assert d.task_type(alias) is t
+        info = t.describe()
+        assert info["type"] == t.name and "desired" in info
+        assert set(info["params"]) >= set(d.COMMON_PARAMS)
+
+
+def test_registry_refuses_conflicts():
+    base = d.task_type("cartesian")
+    with pytest.raises(DuplicateNameError, match="already registered"):
+        d.register_task_type(base)
+    from dataclasses import replace
+
+    with pytest.raises(DuplicateNameError, match="'wrench' is taken by task type 'force'"):
+        d.register_task_type(replace(base, name="mine", legacy=(), aliases=("wrench",)))
+    with pytest.raises(DuplicateNameError, match="'axes' has XSD type 'xs:string'"):
+        d.register_task_type(replace(base, name="mine", legacy=(), params={"axes": "xs:string"}))
+    with pytest.raises(InvalidValueError, match=r"unknown type 'cartesain'.*'cartesian'"):
+        d.task_type("cartesain")
+    assert "mine" not in d.task_type_names()
+
+
+# ====================================================================== a user's own type
+class _Height(MotionTask):
+    """A user task: the height of a frame above the world floor (1 row, [m])."""
+
+    type_name = "height"
+
+    def __init__(self, name, frame, **kwargs):
+        super().__init__(name, **kwargs)
+        self.frame = frame
+        self.target = None
+
+    def _bind(self, model):
+        self._c = model.track_frame(self.frame)
+        return 1
+
+    def _compute(self):
+        c = self._c
+        self.A[0] = c.J[2]
+        self.drift[0] = c.drift[2]
+        if self.target is None:
+            self.target = float(c.p[2])
+        self.e[0] = self.target - c.p[2]
+        self.de[0] = -c.velocity[2]
+
+
+def _height_read(r):
+    r.read_segment()
+    for el in r.children.get("desired", [])[:1]:
+        values = r.text_values(el)
+        if values is not None:
+            r.fields["extra"] = {"height": values[0]}
+
+
+def _height_build(spec, ctx):
+    task = _Height(spec.name, spec.frame, **d.servo_kwargs(spec), **d.common_kwargs(spec))
+    task.target = spec.extra.get("height")
+    return task
+
+
+HEIGHT = d.TaskType(
+    name="height", classes=(_Height,), kind="motion", params=dict(d.SERVO_PARAMS),
+    elements={"segment": "name", "desired": "poseVector", "clearance": "nonNegative"},
+    read=_height_read, build=_height_build,
+    to_spec=lambda t: {**d.servo_fields(t), "frame": t.frame, "extra": {"height": t.target}},
+    write=lambda spec, w: w.sub("desired", w.num(spec.extra["height"])),
+    desired=d.DesiredForm((d.DesiredField("height", (1,), "m", "world z"),)),
+    label=lambda spec: spec.frame,
+)
+
+
+@pytest.fixture
+def height_type():
+    d.register_task_type(HEIGHT)
+    yield HEIGHT
+    d.unregister_task_type("height")
+
+
+def test_a_user_type_registers_from_its_own_module(icub, height_type, tmp_path):
+    xml = RELPOS_XML.replace("</taskset>", """  <task name="lift" type="height">
+    <params kp="20"/><segment>l_hand</segment><desired>0.9</desired><clearance>1</clearance>
+  </task>
+</taskset>""")
+    specs = load_taskset(xml, icub)  # its element <clearance> is in the generated schema
+    assert specs.get("lift").extra == {"height": 0.9}
+    ctrl = WocraController(icub)
+    add_taskset(ctrl, specs)
+    icub.update(icub.home, np.zeros(icub.nv))
+    assert ctrl.compute().ok
+    assert load_taskset(dump_taskset(ctrl), icub).get("lift") == specs.get("lift")
+    path = tmp_path / "lift.xml"
+    path.write_text(xml)
+    out, err = io.StringIO(), io.StringIO()
+    assert taskset_cli.main(["check", str(path)], out=out, err=err) == 0, err.getvalue()
+    assert "height" in out.getvalue()
+    bad = xml.replace("<clearance>1</clearance>", "<clearance>-1</clearance>")
+    with pytest.raises(TaskSetError, match="clearance"):
+        load_taskset(bad, icub)
+
+
+def test_user_type_is_gone_after_unregister(icub):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(TaskSetError, match="unknown task type 'height'"):
+            load_taskset('<taskset><task name="x" type="height"/></taskset>', icub)
+
+
+def test_planar_contact_still_described(icub):
+    assert d.description_of(PlanarContact("c", "l_sole", [[0, 0, 0]])).name == "planarcontact"
+
+
+def test_extending_md_runs(capsys):
+    import re
+    from pathlib import Path
+
+    doc = Path(__file__).resolve().parents[2] / "docs" / "extending.md"
+    (code,) = re.findall(r"```python\n(.*?)```", doc.read_text(), flags=re.S)
+    try:
+        exec(compile(code, "extending.md", "exec"), {})
+    finally:
+        d.unregister_task_type("height")
+    out = capsys.readouterr().out.split()
+    assert out == ["ControllerStatus.OK", "1"]
+
+
+def test_cli_imports_a_user_module(tmp_path, monkeypatch):
+    (tmp_path / "my_height.py").write_text(
+        "from tests.control.test_task_registry import HEIGHT\n"
+        "from ocra_control.tasks import description as d\n"
+        "d.register_task_type(HEIGHT, replace=True)\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    path = tmp_path / "h.xml"
+    path.write_text('<taskset><task name="lift" type="height"><segment>l_hand</segment>'
+                    '<desired>0.9</desired></task></taskset>')
+    out, err = io.StringIO(), io.StringIO()
+    try:
+        assert taskset_cli.main(["check", str(path), "--import", "my_height"], out=out,
+                                err=err) == 0, err.getvalue()
+    finally:
+        d.unregister_task_type("height")
+    assert "lift" in out.getvalue()
+    assert taskset_cli.main(["check", str(path), "--import", "no_such_mod"], out=out,
+                            err=err) == 1
+    assert "cannot import 'no_such_mod'" in err.getvalue()
