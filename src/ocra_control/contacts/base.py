@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import abc
 import math
+from collections.abc import Iterable
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -264,6 +265,34 @@ class Contact(Task):
             points=self.point_offsets().tolist(),
         )
         return out
+
+
+# ====================================================================== checks
+def rigid_body(model: RobotModel, frame: str) -> int:
+    """The joint (rigid body) that carries ``frame`` (raises UnknownFrameError)."""
+    return int(model.model.frames[model.frame_id(frame)].parentJoint)
+
+
+def hard_contact_clashes(model: RobotModel, contacts: Iterable[Any]) -> list[tuple[Any, Any]]:
+    """``(first, other)`` pairs of hard no-motion contacts on one rigid body, in order.
+
+    The one home of the rule "at most one hard contact per body": their equality rows would
+    be linearly dependent (two points of a body: 6 rows of rank 5; four corners: 12 rows of
+    rank 6), which active-set solvers such as quadprog reject as inconsistent. ``contacts``
+    are contact objects or task specs (anything with ``name``, ``frame``, ``hard`` and
+    ``no_motion``); each clash pairs a later contact with the first hard one of its body.
+    """
+    first: dict[int, Any] = {}
+    out = []
+    for c in contacts:
+        if not (c.no_motion and c.hard and c.frame):
+            continue
+        body = rigid_body(model, c.frame)
+        if body in first:
+            out.append((first[body], c))
+        else:
+            first[body] = c
+    return out
 
 
 # ====================================================================== description helpers

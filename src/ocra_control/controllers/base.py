@@ -51,7 +51,7 @@ from ..constraints.limits import (
     TorqueLimits,
     clip_torques,
 )
-from ..contacts.base import Contact
+from ..contacts.base import Contact, hard_contact_clashes, rigid_body
 from ..formulation import Formulation, FormulationMaps
 from ..model import RobotModel
 from ..tasks.base import MotionTask, Task
@@ -308,19 +308,12 @@ class WholeBodyController(abc.ABC):
         return task
 
     def _check_hard_contacts(self, contact: Contact) -> None:
-        """Refuse two hard no-motion contacts on one rigid body.
-
-        Their equality rows would be linearly dependent (two points of a body: 6 rows of
-        rank 5; four corners: 12 rows of rank 6), which active-set solvers such as quadprog
-        reject as inconsistent.
-        """
-        if not (contact.no_motion and contact.hard):
-            return
-        frames = self.model.model.frames
-        body = frames[self.model.frame_id(contact.frame)].parentJoint
-        for other in self._tasks.values():
-            if (isinstance(other, Contact) and other.no_motion and other.hard
-                    and frames[self.model.frame_id(other.frame)].parentJoint == body):
+        """Refuse two hard no-motion contacts on one rigid body (see
+        :func:`~ocra_control.contacts.base.hard_contact_clashes`)."""
+        existing = [t for t in self._tasks.values() if isinstance(t, Contact)]
+        for other, new in hard_contact_clashes(self.model, [*existing, contact]):
+            if new is contact:
+                body = rigid_body(self.model, contact.frame)
                 raise InvalidValueError(
                     f"contacts {other.name!r} and {contact.name!r} are both hard on the same "
                     f"rigid body (joint {self.model.model.names[body]!r}): their no-motion rows "

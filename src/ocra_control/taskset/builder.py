@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 from ocra_utils import OcraError, TaskSetError
 from ocra_utils.xml import Problems
 
-from ..contacts.base import Contact
+from ..contacts.base import Contact, hard_contact_clashes, rigid_body
 from ..tasks.base import Task
 from ..tasks.description import BuildContext, SpecError, task_type
 from .parser import load_taskset
@@ -88,11 +88,6 @@ def build_tasks(
     return tasks
 
 
-def _body(model: RobotModel, frame: str) -> int:
-    fid = model.frame_id(frame)
-    return int(model.model.frames[fid].parentJoint)
-
-
 def _check_against(controller: WholeBodyController, specs: list[TaskSpec],
                    problems: Problems) -> None:
     model = controller.model
@@ -117,29 +112,22 @@ def _check_against(controller: WholeBodyController, specs: list[TaskSpec],
                     f"{spec.type} task '{spec.name}': contact '{spec.contact}' is neither in the "
                     "task set nor a contact of the controller; expected a contact task name"
                 ))
-    hard_bodies: dict[int, str] = {}
-    for task in existing.values():
-        if isinstance(task, Contact) and task.no_motion and task.hard:
-            try:
-                hard_bodies[_body(model, task.frame)] = task.name
-            except OcraError:
-                continue
+    known = []
     for spec in specs:
-        if not (spec.is_contact and spec.no_motion and spec.hard and spec.frame):
-            continue
-        try:
-            body = _body(model, spec.frame)
-        except OcraError as exc:
-            problems.add(spec.line, f"task '{spec.name}': {exc}")
-            continue
-        if body in hard_bodies:
-            problems.add(spec.line, (
-                f"contact '{spec.name}' is hard on the same rigid body (segment '{spec.frame}') "
-                f"as contact '{hard_bodies[body]}': their no-motion rows are linearly dependent; "
-                "expected at most one hard contact per body (make it soft with hard=\"false\")"
-            ))
-        else:
-            hard_bodies[body] = spec.name
+        if spec.is_contact and spec.no_motion and spec.hard and spec.frame:
+            try:
+                rigid_body(model, spec.frame)
+            except OcraError as exc:
+                problems.add(spec.line, f"task '{spec.name}': {exc}")
+                continue
+            known.append(spec)
+    contacts = [t for t in existing.values() if isinstance(t, Contact)]
+    for first, spec in hard_contact_clashes(model, [*contacts, *known]):
+        problems.add(spec.line, (
+            f"contact '{spec.name}' is hard on the same rigid body (segment '{spec.frame}') "
+            f"as contact '{first.name}': their no-motion rows are linearly dependent; "
+            "expected at most one hard contact per body (make it soft with hard=\"false\")"
+        ))
 
 
 def _check_limits(model: RobotModel, limits: LimitsSpec, problems: Problems) -> None:
@@ -148,16 +136,13 @@ def _check_limits(model: RobotModel, limits: LimitsSpec, problems: Problems) -> 
             problems.add(j.line, f"<limits>: unknown joint '{j.name}'; expected a joint of "
                          f"robot '{model.name}'")
             continue
-        i = model.joint_index(j.name)
         for what, value in (("vmax", j.v_max), ("taumax", j.tau_max)):
             if value is not None and not (math.isfinite(value) and value > 0):
                 problems.add(j.line, f"<limits>: {what} of joint '{j.name}' is {value}; "
                              "expected a finite number > 0")
-        lo = j.q_min if j.q_min is not None else float(model.q_min[i])
-        hi = j.q_max if j.q_max is not None else float(model.q_max[i])
-        if (j.q_min is not None or j.q_max is not None) and not lo < hi:
-            problems.add(j.line, f"<limits>: the position range of joint '{j.name}' is empty "
-                         f"({lo:g} >= {hi:g}); expected qmin < qmax")
+        empty = j.empty_range(model)
+        if empty:
+            problems.add(j.line, f"<limits>: {empty}")
     if limits.horizon is not None and not (math.isfinite(limits.horizon) and limits.horizon > 0):
         problems.add(limits.line, f"<limits>: horizon {limits.horizon} is not > 0; expected a "
                      "duration > 0 [s]")
@@ -166,15 +151,12 @@ def _check_limits(model: RobotModel, limits: LimitsSpec, problems: Problems) -> 
 def _apply_limits(controller: WholeBodyController, limits: LimitsSpec) -> None:
     model = controller.model
     for j in limits.joints:
-        i = model.joint_index(j.name)
         if j.tau_max is not None:
             model.set_torque_limit(j.name, j.tau_max)
         if j.v_max is not None:
             model.set_velocity_limit(j.name, j.v_max)
         if j.q_min is not None or j.q_max is not None:
-            lo = j.q_min if j.q_min is not None else float(model.q_min[i])
-            hi = j.q_max if j.q_max is not None else float(model.q_max[i])
-            model.set_position_limits(j.name, lo, hi)
+            model.set_position_limits(j.name, *j.position_range(model))
     if limits.torque is not None:
         controller.torque_limits.enabled = limits.torque
     if limits.position is not None:

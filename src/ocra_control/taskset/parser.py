@@ -39,6 +39,7 @@ from ocra_utils.conversions import (
 )
 from ocra_utils.xml import Problems, XmlSchema, expected_phrase, read_xml
 
+from ..contacts.base import hard_contact_clashes
 from ..model import RobotModel
 from ..tasks.description import (
     TaskType,
@@ -747,14 +748,13 @@ def _read_limits(ctx: _Context, el: etree._Element) -> LimitsSpec | None:
             if attr != "taumax" and degrees and ctx.revolute[i]:
                 v = math.radians(v)
             values[attr] = v
-        lo = values["qmin"] if values["qmin"] is not None else float(model.q_min[i])
-        hi = values["qmax"] if values["qmax"] is not None else float(model.q_max[i])
-        if (values["qmin"] is not None or values["qmax"] is not None) and not lo < hi:
-            ctx.error(j, f"the position range of joint '{name}' is empty (qmin {lo:g} >= qmax "
-                      f"{hi:g}); expected qmin < qmax")
+        spec = JointLimitSpec(name, values["qmin"], values["qmax"], values["vmax"],
+                              values["taumax"], line=j.sourceline)
+        empty = spec.empty_range(model)
+        if empty:
+            ctx.error(j, empty)
             ok = False
-        joints.append(JointLimitSpec(name, values["qmin"], values["qmax"], values["vmax"],
-                                     values["taumax"], line=j.sourceline))
+        joints.append(spec)
     if not ok:
         return None
     return LimitsSpec(flag("torque"), flag("position"), flag("velocity"), horizon,
@@ -888,21 +888,22 @@ def _cross_checks(
     for spec in specs:
         if spec.is_contact and spec.no_motion and spec.frame is not None:
             bodies.setdefault(ctx.frame_parent(spec.frame), []).append(spec)
-    for group in bodies.values():
-        if len(group) < 2:
-            continue
-        for spec in group:  # implicit hard point contacts sharing a body become soft
-            if spec.type == "pointcontact" and spec.name not in ctx.explicit_hard:
-                spec.hard = False
-        hard = [s for s in group if s.hard]
-        if len(hard) > 1:
-            listing = ", ".join(f"'{s.name}' (line {s.line})" for s in hard)
-            ctx.error(hard[1].line, (
-                f"contacts {listing} are all hard on the same rigid body (segment "
-                f"'{hard[1].frame}'): their no-motion rows are linearly dependent and QP "
-                "solvers reject them; expected at most one hard contact per body (one "
-                "planarcontact for a flat foot, or hard=\"false\" on the point contacts)"
-            ))
+    for group in bodies.values():  # OCRA's implicit hard point contacts sharing a body: soft
+        if len(group) > 1:
+            for spec in group:
+                if spec.type == "pointcontact" and spec.name not in ctx.explicit_hard:
+                    spec.hard = False
+    clashes: dict[str, list[TaskSpec]] = {}
+    for first, other in hard_contact_clashes(ctx.model, specs):
+        clashes.setdefault(first.name, [first]).append(other)
+    for hard in clashes.values():
+        listing = ", ".join(f"'{s.name}' (line {s.line})" for s in hard)
+        ctx.error(hard[1].line, (
+            f"contacts {listing} are all hard on the same rigid body (segment "
+            f"'{hard[1].frame}'): their no-motion rows are linearly dependent and QP "
+            "solvers reject them; expected at most one hard contact per body (one "
+            "planarcontact for a flat foot, or hard=\"false\" on the point contacts)"
+        ))
     # a contact whose normal points down at home: probably the wrong convention
     for spec in specs:
         if not spec.is_contact or spec.frame is None:

@@ -199,6 +199,27 @@ class JointLimitSpec:
     tau_max: float | None = None
     line: int | None = field(default=None, compare=False)
 
+    def position_range(self, model: Any) -> tuple[float, float]:
+        """``(q_min, q_max)`` after the overrides (the model's value where ``None``)."""
+        i = model.joint_index(self.name)
+        lo = self.q_min if self.q_min is not None else float(model.q_min[i])
+        hi = self.q_max if self.q_max is not None else float(model.q_max[i])
+        return lo, hi
+
+    def empty_range(self, model: Any) -> str | None:
+        """The problem of an override that leaves an empty position range, or ``None``.
+
+        The one home of the check (the parser and :func:`~.builder.add_taskset` report it,
+        ``RobotModel.set_position_limits`` refuses it).
+        """
+        if self.q_min is None and self.q_max is None:
+            return None
+        lo, hi = self.position_range(model)
+        if lo < hi:
+            return None
+        return (f"the position range of joint '{self.name}' is empty (qmin {lo:g} >= qmax "
+                f"{hi:g}); expected qmin < qmax")
+
 
 @dataclass
 class LimitsSpec:
