@@ -306,8 +306,10 @@ class TransitionsMixin:
         key = ("contact", name)
         f_max0, f_min0 = contact.max_normal_force, contact.min_normal_force
         start = 0.0
-        if contact.force.size:
-            start = float(np.max(contact.force.reshape(-1, 3) @ contact.normal(), initial=0.0))
+        last = getattr(self, "last_result", None)  # the forces of the last solved cycle
+        forces = None if last is None or not last.ok else last.contact_forces.get(name)
+        if forces is not None and forces.size:
+            start = float(np.max(forces @ contact.normal(), initial=0.0))
         if not start > 0.0:
             start = self._weight_force()
         start = min(start, f_max0)

@@ -24,7 +24,7 @@ def test_contact_force_task_shifts_the_load(icub):
     fz_right = result.contact_forces["r_sole"][:, 2].sum()
     assert fz_left == pytest.approx(0.7 * weight, rel=0.02)
     assert fz_left + fz_right == pytest.approx(weight, rel=0.01)
-    np.testing.assert_allclose(left.wrench()[2], fz_left)
+    np.testing.assert_allclose(left.wrench(result.contact_forces["l_sole"])[2], fz_left)
 
 
 def test_contact_force_task_pi_servo(icub):

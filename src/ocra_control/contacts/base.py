@@ -94,7 +94,6 @@ class Contact(Task):
         self.n_points = 0
         self.Jc = np.zeros((0, 0))  # (3 n, nv) stacked point Jacobians
         self.F = np.zeros((0, 0))  # (5 n, 3 n) friction rows
-        self.force = np.zeros(0)  # last solution, (3 n,)
         self._frame = None
 
     def _real(self, value: float, what: str) -> float:
@@ -136,7 +135,6 @@ class Contact(Task):
             np.zeros((k, model.nv)), np.zeros((5 * self.n_points, k)),
             np.zeros(5 * self.n_points), np.zeros(5 * self.n_points),
         )
-        self.force = np.zeros(k)
         return self.motion.dim
 
     def attach(self, A: np.ndarray, r: np.ndarray, w: np.ndarray) -> None:
@@ -243,9 +241,20 @@ class Contact(Task):
         self._write_force_bounds()
 
     # ------------------------------------------------------------------ results
-    def wrench(self, force: np.ndarray | None = None) -> np.ndarray:
-        """Total wrench of the point forces at the frame origin, world-aligned ``[f; tau]``."""
-        f = (self.force if force is None else force).reshape(-1, 3)
+    @property
+    def force(self) -> np.ndarray:
+        """Removed: solved forces live in the result, ``result.contact_forces[name]``."""
+        raise AttributeError(
+            f"contact {self.name!r}: solved forces are not stored on the contact (one contact "
+            "object, one result per cycle); read result.contact_forces[name] (the "
+            "controller's last_result), e.g. contact.wrench(result.contact_forces[name])"
+        )
+
+    def wrench(self, force: npt.ArrayLike) -> np.ndarray:
+        """Total wrench at the frame origin, world-aligned ``[f; tau]`` [N, Nm], of the point
+        forces ``force`` (``(n_points, 3)`` or ``(3 n_points,)``, e.g.
+        ``result.contact_forces[name]``)."""
+        f = np.asarray(force, dtype=float).reshape(-1, 3)
         r = self.point_offsets() @ self.contact_rotation().T
         return np.concatenate([f.sum(axis=0), np.cross(r, f).sum(axis=0)])
 

@@ -31,6 +31,7 @@ from __future__ import annotations
 import abc
 import math
 import time
+import weakref
 from collections.abc import Iterable, Mapping
 from typing import Any
 
@@ -172,6 +173,8 @@ class WholeBodyController(abc.ABC):
         self._dirty = True
         self._last_tau: np.ndarray | None = None
         self.last_result: ControllerResult | None = None
+        # tasks call back through a weak reference: a dropped controller frees its tasks
+        self._task_listener = _weak_listener(weakref.ref(self))
         self._reg_key: tuple[float, float, int, int] | None = None
         self._rescuer: Any = None
         self._accept_key: Any = None
@@ -299,11 +302,27 @@ class WholeBodyController(abc.ABC):
             raise UnknownTaskError(
                 task.contact.name, self._tasks, f"(the contact of force task {task.name!r})"
             )
-        task.bind(self.model)
+        if isinstance(task, ContactForceTask) and self._tasks[task.contact.name] is not \
+                task.contact:
+            raise InvalidValueError(
+                f"force task {task.name!r} acts on a contact object {task.contact.name!r} that "
+                "is not this controller's contact of that name; expected the contact that was "
+                "added to this controller"
+            )
+        task.claim(self)
+        try:
+            task.bind(self.model)
+        except Exception:
+            task.release(self)
+            raise
         if isinstance(task, Contact):
-            self._check_hard_contacts(task)
+            try:
+                self._check_hard_contacts(task)
+            except Exception:
+                task.release(self)
+                raise
         self._tasks[task.name] = task
-        task.add_listener(self._on_task_change)
+        task.add_listener(self._task_listener)
         self._dirty = True
         return task
 
@@ -348,7 +367,8 @@ class WholeBodyController(abc.ABC):
                 if isinstance(other, ContactForceTask) and other.contact is task:
                     self.remove_task(other.name)
         del self._tasks[name]
-        task.remove_listener(self._on_task_change)
+        task.release(self)
+        task.remove_listener(self._task_listener)
         self._dirty = True
         return task
 
@@ -419,9 +439,6 @@ class WholeBodyController(abc.ABC):
             i += k
             j += m
         self.maps = FormulationMaps(self._formulation, model, nf)
-        for t in active:
-            if isinstance(t, ContactForceTask):
-                t.set_layout(self._force_slices[t.contact.name], nf)
         # contacts with a hard no-motion go to the equality stack, the rest are costs
         self._hard_contacts = [c for c in self._contacts if c.no_motion and c.hard]
         self._hard = RowStack(self._hard_contacts, model.nv)
@@ -446,7 +463,9 @@ class WholeBodyController(abc.ABC):
         return (
             RowStack(motion, model.nv),
             RowStack(torque, model.na),
-            RowStack(force, self.maps.nf),
+            RowStack(force, self.maps.nf,
+                     {t.name: self._force_slices[t.contact.name] for t in force
+                      if isinstance(t, ContactForceTask)}),
         )
 
     @abc.abstractmethod
@@ -676,13 +695,11 @@ class WholeBodyController(abc.ABC):
         forces: dict[str, np.ndarray] = {}
         slices = self._force_slices
         for c in self._contacts:
-            c.force = force = f_all[slices[c.name]]
-            forces[c.name] = force.reshape(-1, 3)
+            forces[c.name] = f_all[slices[c.name]].reshape(-1, 3)
         if len(forces) != self._n_contacts_total:
             for c in self.contacts():
                 if not c.active:
-                    c.force = np.zeros(c.n_forces)
-                    forces[c.name] = c.force.reshape(-1, 3)
+                    forces[c.name] = np.zeros((c.n_forces // 3, 3))
         self._last_tau = tau
         return ControllerResult(
             tau=tau,
@@ -750,3 +767,12 @@ class WholeBodyController(abc.ABC):
             n: t.error for n, t in self._tasks.items()
             if isinstance(t, MotionTask) and t.active
         }
+
+
+def _weak_listener(ref: weakref.ref) -> Any:
+    """A task listener that forwards to the controller while it lives."""
+    def listener(task: Task, what: str) -> None:
+        controller = ref()
+        if controller is not None:
+            controller._on_task_change(task, what)
+    return listener

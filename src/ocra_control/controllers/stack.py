@@ -1,13 +1,15 @@
 """Row stacks: the rows of several tasks in one preallocated matrix.
 
-Each task writes its rows into a view of the stack (see :meth:`Task.attach`), so a whole
-group of tasks becomes a single least-squares term ``0.5 || A x_B - r ||^2_W`` without any
-per-cycle concatenation.
+Each task computes its rows into storage it is given: :meth:`Task.attach` hands it a view
+of the stack (its rows, and the columns of its block), so a whole group of tasks becomes a
+single least-squares term ``0.5 || A x_B - r ||^2_W`` without any per-cycle concatenation.
+A task whose rows cover only part of the block (a force task: the forces of its own
+contact) gets the view of those columns; it knows no column offsets.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from numba import njit
@@ -18,9 +20,17 @@ __all__ = ["RowStack"]
 
 
 class RowStack:
-    """The stacked rows ``A`` (k x cols), targets ``r`` and weights ``w`` of ``tasks``."""
+    """The stacked rows ``A`` (k x cols), targets ``r`` and weights ``w`` of ``tasks``.
 
-    def __init__(self, tasks: Sequence[Task], cols: int) -> None:
+    Args:
+        tasks: the tasks, in row order.
+        cols: the number of columns (the size of the block).
+        columns: for tasks whose rows cover only some columns, ``{task name: slice}``;
+            the task's ``A`` is then the view of those columns (the rest of its rows are 0).
+    """
+
+    def __init__(self, tasks: Sequence[Task], cols: int,
+                 columns: Mapping[str, slice] | None = None) -> None:
         self.tasks = list(tasks)
         k = sum(t.dim for t in self.tasks)
         self.A = np.zeros((k, cols))
@@ -32,7 +42,8 @@ class RowStack:
         start = 0
         for t in self.tasks:
             rows = slice(start, start + t.dim)
-            t.attach(self.A[rows], self.r[rows], self.w[rows])
+            span = (columns or {}).get(t.name, slice(None))
+            t.attach(self.A[rows, span], self.r[rows], self.w[rows])
             self.rows[t.name] = rows
             start += t.dim
 

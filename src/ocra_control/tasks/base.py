@@ -12,6 +12,15 @@ residual reads ``A x_B - r`` (for motion tasks ``A = J`` and ``r = a* - Jdot v``
 controller stacks the rows of all its tasks and hands them to the QP as
 ``0.5 || A x_B - r ||^2_W`` with ``W = diag(weight)``.
 
+Storage: a task computes into storage it is given. ``A`` (``dim x block columns``), ``r``
+and ``w`` (``dim``) are handed to it by :meth:`Task.attach` (the controller's row stack
+passes views of its arrays, so nothing is copied per cycle); a task writes into them in
+place (``A[:] = ...``, ``out=``) and never rebinds them. It knows no controller and no
+column offsets (a force task's ``A`` spans its own contact's forces). A task object is used
+by one controller at a time: adding it to a second one raises (:meth:`Task.claim`), since
+the second's storage would leave the first with stale rows; remove it first, or build a
+second task.
+
 Gains: ``kp >= 0`` [1/s^2], ``kd >= 0`` [1/s], ``kd = 2 sqrt(kp)`` (critical damping) unless
 given. Weights: a scalar or one per task row, ``>= 0``. Levels: integers, 0 is the highest
 priority (used by hierarchical controllers; the weighted controller ignores them).
@@ -21,6 +30,7 @@ from __future__ import annotations
 
 import abc
 import math
+import weakref
 from collections.abc import Callable
 from typing import TYPE_CHECKING, ClassVar
 
@@ -83,6 +93,7 @@ class Task(abc.ABC):
         self.r = np.zeros(0)
         self.w = np.zeros(0)
         self._listeners: list[Callable[[Task, str], None]] = []
+        self._user: weakref.ref | None = None  # who computes with this task's storage
 
     # ------------------------------------------------------------------ contract
     @abc.abstractmethod
@@ -105,8 +116,32 @@ class Task(abc.ABC):
         self.dim = dim
         self.attach(np.zeros((dim, self.block_size(model))), np.zeros(dim), np.zeros(dim))
 
+    def claim(self, user: object) -> None:
+        """Mark the task as used by ``user`` (a controller); one user at a time.
+
+        Raises:
+            InvalidValueError: another live user has it (the second user's storage would
+                leave the first with stale rows: a target moved through the task would reach
+                one of them only).
+        """
+        current = None if self._user is None else self._user()
+        if current is not None and current is not user:
+            raise InvalidValueError(
+                f"task {self.name!r} is already in another controller; a task computes into "
+                "one controller's storage, so expected a task of its own per controller "
+                "(remove it from the other controller first, or build a second task, e.g. "
+                "from ocra_control.taskset.spec_from_task)"
+            )
+        self._user = weakref.ref(user)
+
+    def release(self, user: object) -> None:
+        """Forget ``user`` (the controller removed the task)."""
+        if self._user is not None and self._user() is user:
+            self._user = None
+
     def attach(self, A: np.ndarray, r: np.ndarray, w: np.ndarray) -> None:
-        """Use ``A``, ``r``, ``w`` (views into a controller's stacked arrays) as storage."""
+        """Use ``A`` (``dim x block columns``), ``r``, ``w`` (``dim``) as storage: views of a
+        controller's stacked arrays, written in place by :meth:`update`, never rebound."""
         A[:] = self.A if self.A.shape == A.shape else 0.0
         self.A, self.r, self.w = A, r, w
         self.w[:] = broadcast_vector(self._weight_spec, self.dim, f"task {self.name!r}: weight")
@@ -177,10 +212,6 @@ class Task(abc.ABC):
     def _notify(self, what: str) -> None:
         for cb in list(self._listeners):
             cb(self, what)
-
-    def residual(self, x_block: np.ndarray) -> np.ndarray:
-        """``A x_B - r`` for a block value (after :meth:`update`)."""
-        return self.A @ x_block - self.r
 
     def describe(self) -> dict[str, object]:
         """A plain description (name, type, level, weight, active), for tables and the wire."""

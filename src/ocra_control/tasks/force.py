@@ -67,8 +67,6 @@ class ContactForceTask(Task):
         self._w_ref = np.zeros(6)
         self._w_meas: np.ndarray | None = None
         self._integral = np.zeros(6)
-        self.force_columns = slice(0, 0)  # set by the controller's layout
-        self._nf = 0
 
     def _check(self, value: float, what: str, *, positive: bool = False) -> float:
         ok = not isinstance(value, bool) and isinstance(value, (int, float, np.integer,
@@ -111,12 +109,8 @@ class ContactForceTask(Task):
         return len(self.components)
 
     def block_size(self, model: RobotModel) -> int:
-        return self._nf
-
-    def set_layout(self, columns: slice, n_forces: int) -> None:
-        """Called by the controller: where the contact's forces sit in the ``f`` block."""
-        self.force_columns = columns
-        self._nf = n_forces
+        """Its rows span its contact's point forces only (the controller places them)."""
+        return self.contact.n_forces
 
     def set_desired(self, wrench: npt.ArrayLike) -> None:
         """Desired wrench ``[fx fy fz tx ty tz]`` [N, Nm], world-aligned, at the contact frame."""
@@ -137,14 +131,12 @@ class ContactForceTask(Task):
         c = self.contact
         R = c.contact_rotation()
         pts = c.point_offsets() @ R.T
-        A = self.A
-        A[:] = 0.0
-        col = self.force_columns.start
+        A = self.A  # over the contact's point forces [f_1; ...; f_n]
         G = np.zeros((6, 3))
         G[:3] = np.eye(3)
         for i, r in enumerate(pts):
             G[3:] = skew(r)
-            A[:, col + 3 * i : col + 3 * i + 3] = G[self.components]
+            A[:, 3 * i : 3 * i + 3] = G[self.components]
         target = self._w_ref.copy()
         if self._w_meas is not None:
             err = self._w_ref - self._w_meas
