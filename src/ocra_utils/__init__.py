@@ -1,7 +1,9 @@
 """ocra_utils: the bottom layer of OCRA-Python.
 
 Typed errors, array checks, quaternion and pose conversions, and a per-cycle telemetry
-recorder. It depends on numpy only (lxml for the XML helpers, matplotlib optionally).
+recorder. It depends on numpy only (lxml for the XML helpers, matplotlib optionally); the
+rotation helpers of :mod:`.conversions` other than the quaternion orders are deprecated
+(Pinocchio and scipy have them).
 """
 
 from .arrays import as_floats, as_matrix, as_vector, broadcast_vector, check_nonnegative

@@ -1,4 +1,16 @@
-"""Quaternion, rotation and pose conversions, with the conventions spelled out.
+"""Quaternion order conversions (and deprecated rotation helpers), conventions spelled out.
+
+What this module is for: :func:`quat_xyzw_to_wxyz` and :func:`quat_wxyz_to_xyzw`, the
+quaternion orders at the borders (Pinocchio's ``(x, y, z, w)`` inside; MuJoCo's ``qpos``,
+OCRA's XML and the task-set specs use ``(w, x, y, z)``), which neither Pinocchio nor scipy
+provides.
+
+Deprecated: the other functions (quaternion products and slerp, SO(3) exp/log,
+roll-pitch-yaw, homogeneous poses, ``skew``) duplicate Pinocchio (``pin.Quaternion``,
+``pin.exp3``/``pin.log3``, ``pin.rpy``, ``pin.SE3``, ``pin.skew``) and scipy
+(``scipy.spatial.transform.Rotation``), which the library uses. They still work, warn with a
+:class:`DeprecationWarning` that names the replacement, and will be removed in a later
+release. (This layer does not import Pinocchio, so they keep their numpy bodies until then.)
 
 Conventions:
 
@@ -26,13 +38,35 @@ not a rotation) with the argument name and what was expected. numpy only.
 
 from __future__ import annotations
 
+import functools
 import math
+import warnings
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
 
 from .arrays import as_matrix, as_vector
 from .errors import InvalidValueError
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _deprecated(replacement: str) -> Callable[[_F], _F]:
+    """Mark a function deprecated in favour of ``replacement`` (a DeprecationWarning)."""
+    def wrap(func: _F) -> _F:
+        message = (f"ocra_utils.conversions.{func.__name__} is deprecated and will be removed; "
+                   f"use {replacement}")
+
+        @functools.wraps(func)
+        def inner(*args: Any, **kwargs: Any) -> Any:
+            warnings.warn(message, DeprecationWarning, stacklevel=2)
+            return func(*args, **kwargs)
+
+        inner.__doc__ = f"Deprecated: use {replacement}.\n\n{func.__doc__ or ''}"
+        return inner  # type: ignore[return-value]
+    return wrap
 
 __all__ = [
     "matrix_to_pose",
@@ -92,17 +126,20 @@ def quat_wxyz_to_xyzw(q_wxyz: npt.ArrayLike) -> np.ndarray:
     return np.array([q[1], q[2], q[3], q[0]])
 
 
+@_deprecated('q / numpy.linalg.norm(q), or pinocchio.Quaternion(...).normalized()')
 def quat_normalize(q: npt.ArrayLike) -> np.ndarray:
     """Return ``q / ||q||`` (any order: the order is kept). A zero quaternion is an error."""
     return _as_quat(q, "q").copy()
 
 
+@_deprecated('pinocchio.Quaternion(...).conjugate() or scipy Rotation.inv()')
 def quat_conjugate(q_xyzw: npt.ArrayLike) -> np.ndarray:
     """Return the conjugate ``(-x, -y, -z, w)``, the inverse rotation of a unit quaternion."""
     q = as_vector(q_xyzw, 4, "q_xyzw")
     return np.array([-q[0], -q[1], -q[2], q[3]])
 
 
+@_deprecated('pinocchio.Quaternion products (q1 * q2) or scipy Rotation composition')
 def quat_multiply(q1_xyzw: npt.ArrayLike, q2_xyzw: npt.ArrayLike) -> np.ndarray:
     """Hamilton product ``q1 ⊗ q2`` in ``(x, y, z, w)`` order.
 
@@ -119,6 +156,7 @@ def quat_multiply(q1_xyzw: npt.ArrayLike, q2_xyzw: npt.ArrayLike) -> np.ndarray:
     return out
 
 
+@_deprecated('scipy Rotation.from_quat(q).as_matrix() or pinocchio.Quaternion(...).matrix()')
 def quat_to_matrix(q_xyzw: npt.ArrayLike) -> np.ndarray:
     """Rotation matrix of a quaternion in ``(x, y, z, w)`` order (normalized first).
 
@@ -137,6 +175,7 @@ def quat_to_matrix(q_xyzw: npt.ArrayLike) -> np.ndarray:
     )
 
 
+@_deprecated('pinocchio.Quaternion(R).coeffs() or scipy Rotation.from_matrix(R).as_quat()')
 def matrix_to_quat(R: npt.ArrayLike, *, atol: float = _ROTATION_ATOL) -> np.ndarray:
     """Unit quaternion ``(x, y, z, w)`` with ``w >= 0`` of a rotation matrix.
 
@@ -172,6 +211,7 @@ def matrix_to_quat(R: npt.ArrayLike, *, atol: float = _ROTATION_ATOL) -> np.ndar
     return out
 
 
+@_deprecated('pinocchio.Quaternion.slerp or scipy.spatial.transform.Slerp')
 def quat_slerp(q0_xyzw: npt.ArrayLike, q1_xyzw: npt.ArrayLike, s: float) -> np.ndarray:
     """Spherical linear interpolation from ``q0`` (``s = 0``) to ``q1`` (``s = 1``), xyzw order.
 
@@ -201,12 +241,14 @@ def quat_slerp(q0_xyzw: npt.ArrayLike, q1_xyzw: npt.ArrayLike, s: float) -> np.n
 # --------------------------------------------------------------------------- SO(3)
 
 
+@_deprecated('pinocchio.skew')
 def skew(v: npt.ArrayLike) -> np.ndarray:
     """The 3x3 skew-symmetric matrix ``[v]×`` with ``[v]× u = v × u``."""
     x, y, z = as_vector(v, 3, "v")
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
+@_deprecated('pinocchio.exp3')
 def so3_exp(w: npt.ArrayLike) -> np.ndarray:
     """Rotation matrix ``exp([w]×)`` of a rotation vector ``w = θ a`` (radians).
 
@@ -222,6 +264,7 @@ def so3_exp(w: npt.ArrayLike) -> np.ndarray:
     return np.eye(3) + a * K + b * (K @ K)
 
 
+@_deprecated('pinocchio.log3')
 def so3_log(R: npt.ArrayLike, *, atol: float = _ROTATION_ATOL) -> np.ndarray:
     """Rotation vector ``w = θ a`` (radians, ``θ ∈ [0, π]``) with ``exp([w]×) = R``.
 
@@ -248,6 +291,7 @@ def so3_log(R: npt.ArrayLike, *, atol: float = _ROTATION_ATOL) -> np.ndarray:
 # --------------------------------------------------------------------------- angles, poses
 
 
+@_deprecated('pinocchio.rpy.rpyToMatrix')
 def rpy_to_matrix(rpy: npt.ArrayLike) -> np.ndarray:
     """Rotation matrix of roll-pitch-yaw angles ``(r, p, y)`` in radians.
 
@@ -267,6 +311,7 @@ def rpy_to_matrix(rpy: npt.ArrayLike) -> np.ndarray:
     )
 
 
+@_deprecated('pinocchio.rpy.matrixToRpy')
 def matrix_to_rpy(R: npt.ArrayLike, *, atol: float = _ROTATION_ATOL) -> np.ndarray:
     """Roll-pitch-yaw ``(r, p, y)`` (radians) of a rotation, the inverse of :func:`rpy_to_matrix`.
 
@@ -285,6 +330,7 @@ def matrix_to_rpy(R: npt.ArrayLike, *, atol: float = _ROTATION_ATOL) -> np.ndarr
     return np.array([r, p, y])
 
 
+@_deprecated('pinocchio.SE3(R, p).homogeneous')
 def pose_to_matrix(p: npt.ArrayLike, q_xyzw: npt.ArrayLike) -> np.ndarray:
     """4x4 homogeneous matrix ``[[R(q), p], [0, 0, 0, 1]]`` of a position and an ``(x, y, z, w)``
     quaternion (metres; the quaternion is normalized first)."""
@@ -295,6 +341,7 @@ def pose_to_matrix(p: npt.ArrayLike, q_xyzw: npt.ArrayLike) -> np.ndarray:
     return T
 
 
+@_deprecated('pinocchio.SE3(T)')
 def matrix_to_pose(
     T: npt.ArrayLike, *, atol: float = _ROTATION_ATOL
 ) -> tuple[np.ndarray, np.ndarray]:

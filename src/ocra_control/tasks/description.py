@@ -391,9 +391,10 @@ def spec_rotation(q_wxyz: Iterable[float]) -> np.ndarray:
 
 
 def matrix_wxyz(R: np.ndarray) -> tuple[float, float, float, float]:
-    """A rotation matrix as a spec quaternion ``(w, x, y, z)``."""
+    """A rotation matrix as a spec quaternion ``(w, x, y, z)``, the one with ``w >= 0``."""
     q = pin.Quaternion(np.asarray(R, dtype=float))
-    return (float(q.w), float(q.x), float(q.y), float(q.z))
+    out = (float(q.w), float(q.x), float(q.y), float(q.z))
+    return tuple(-c for c in out) if out[0] < 0 else out  # type: ignore[return-value]
 
 
 def common_kwargs(spec: Any) -> dict[str, Any]:

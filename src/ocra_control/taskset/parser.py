@@ -29,14 +29,6 @@ import pinocchio as pin
 from lxml import etree
 
 from ocra_utils import TaskSetError, close_matches
-from ocra_utils.conversions import (
-    matrix_to_quat,
-    quat_multiply,
-    quat_to_matrix,
-    quat_wxyz_to_xyzw,
-    quat_xyzw_to_wxyz,
-    rpy_to_matrix,
-)
 from ocra_utils.xml import Problems, XmlSchema, expected_phrase, read_xml
 
 from ..contacts.base import hard_contact_clashes
@@ -44,7 +36,9 @@ from ..model import RobotModel
 from ..tasks.description import (
     TaskType,
     aliases,
+    matrix_wxyz,
     resolve_type_name,
+    spec_rotation,
     task_type,
     task_type_names,
     task_types,
@@ -325,7 +319,7 @@ class TaskReader:
             if rotation:
                 if attrs & rpy_names:
                     rpy = [self.angle(vals.get(k, 0.0)) for k in ("roll", "pitch", "yaw")]
-                    q = quat_xyzw_to_wxyz(matrix_to_quat(rpy_to_matrix(rpy)))
+                    q = matrix_wxyz(pin.rpy.rpyToMatrix(*rpy))
                     q = tuple(0.0 if abs(c) < 1e-15 else float(c) for c in q)
                 else:
                     raw = (vals.get("qw", 1.0), vals.get("qx", 0.0), vals.get("qy", 0.0),
@@ -696,8 +690,8 @@ class TaskReader:
 
 def _flip(q_wxyz: tuple) -> tuple:
     """OCRA's contact frame (z into the environment) to ours: turn by pi about its x axis."""
-    q = quat_multiply(quat_wxyz_to_xyzw(q_wxyz), quat_wxyz_to_xyzw(_NORMAL_FLIP_WXYZ))
-    return tuple(float(c) for c in quat_xyzw_to_wxyz(q))
+    q = pin.Quaternion(*(float(c) for c in q_wxyz)) * pin.Quaternion(*_NORMAL_FLIP_WXYZ)
+    return (float(q.w), float(q.x), float(q.y), float(q.z))
 
 
 # ====================================================================== limits
@@ -908,8 +902,7 @@ def _cross_checks(
     for spec in specs:
         if not spec.is_contact or spec.frame is None:
             continue
-        R = ctx.home_rotation(spec.frame) @ quat_to_matrix(
-            quat_wxyz_to_xyzw(spec.offset_orientation))
+        R = ctx.home_rotation(spec.frame) @ spec_rotation(spec.offset_orientation)
         if R[2, 2] < -0.5:
             hint = ("normal=\"-z\" (OCRA's convention) is the default of pointcontact"
                     if spec.type == "pointcontact" else "normal=\"+z\" is the default")
