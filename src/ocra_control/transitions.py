@@ -38,7 +38,7 @@ import numpy.typing as npt
 from ocra_utils import InvalidValueError, broadcast_vector
 
 from .contacts.base import Contact
-from .tasks.base import _gain
+from .tasks.base import check_gain
 
 __all__ = [
     "PROFILES",
@@ -48,6 +48,7 @@ __all__ = [
     "Transition",
     "TransitionManager",
     "TransitionsMixin",
+    "check_duration",
 ]
 
 #: Time profiles ``s -> p(s)`` on [0, 1], ``p(0) = 0``, ``p(1) = 1``.
@@ -59,13 +60,18 @@ PROFILES: dict[str, Callable[[float], float]] = {
 _GRAVITY = 9.81
 
 
-def _duration(value: float) -> float:
+def check_duration(value: float) -> float:
+    """A transition duration [s]: a finite number >= 0, as a float (InvalidValueError else)."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise InvalidValueError(f"duration: expected a finite number >= 0 [s], got {value!r:.80}")
     d = float(value)
     if not (math.isfinite(d) and d >= 0.0):
         raise InvalidValueError(f"duration: expected a finite number >= 0 [s], got {value!r}")
     return d
+
+
+#: Old private name, still imported by the cascades' modules; use :func:`check_duration`.
+_duration = check_duration
 
 
 def _profile(name: str) -> Callable[[float], float]:
@@ -114,7 +120,7 @@ class Ramp(Transition):
                 f"ramp: start and end must have one shape, got {self.start.shape} and "
                 f"{self.end.shape}"
             )
-        self.duration = _duration(duration)
+        self.duration = check_duration(duration)
         self.apply = apply
         self.profile = _profile(profile)
         self.on_done = on_done
@@ -264,14 +270,14 @@ class TransitionsMixin:
     ) -> None:
         """Set a task's weight (scalar or per row), at once or over ``duration`` seconds."""
         task = self.get_task(name)  # type: ignore[attr-defined]
-        duration = _duration(duration)
+        duration = check_duration(duration)
         key = ("weight", name)
         if duration == 0.0:
             self.transitions.cancel(key)
             task.weight = weight
             return
         start = task.weight
-        end = broadcast_vector(_gain(weight, "weight", name), start.size,
+        end = broadcast_vector(check_gain(weight, "weight", name), start.size,
                                f"task {name!r}: weight")
 
         def apply(value: np.ndarray) -> None:
@@ -302,7 +308,7 @@ class TransitionsMixin:
         contact is engaged again).
         """
         contact = self._contact(name)
-        duration = _duration(duration)
+        duration = check_duration(duration)
         key = ("contact", name)
         f_max0, f_min0 = contact.max_normal_force, contact.min_normal_force
         start = 0.0
@@ -352,7 +358,7 @@ class TransitionsMixin:
             raise InvalidValueError(
                 f"engage_contact: expected a Contact or a name, got {type(contact).__name__}"
             )
-        duration = _duration(duration)
+        duration = check_duration(duration)
         f_max0, f_min0 = target.max_normal_force, target.min_normal_force
         top = self._weight_force() if ramp_to is None else float(ramp_to)
         if not (math.isfinite(top) and top > 0.0):

@@ -295,3 +295,17 @@ def test_cli_imports_a_user_module(tmp_path, monkeypatch):
     assert taskset_cli.main(["check", str(path), "--import", "no_such_mod"], out=out,
                             err=err) == 1
     assert "cannot import 'no_such_mod'" in err.getvalue()
+
+
+def test_item9_names():
+    """TaskSpec.label() is the display label (target() deprecated); public checkers."""
+    from ocra_control.tasks.base import Task, check_gain
+    from ocra_control.taskset import TaskSpec
+    from ocra_control.transitions import check_duration
+
+    spec = TaskSpec("c", "com")
+    assert spec.label() == "CoM"
+    with pytest.warns(DeprecationWarning, match=r"TaskSpec\.label"):
+        assert spec.target() == "CoM"
+    assert check_duration(2) == 2.0 and check_gain(3, "kp", "t") == 3.0
+    assert not hasattr(Task, "residual")

@@ -43,10 +43,12 @@ from ocra_utils import InvalidValueError, ModelError, ShapeError, as_vector, bro
 if TYPE_CHECKING:
     from ..model import RobotModel
 
-__all__ = ["MotionTask", "Task"]
+__all__ = ["MotionTask", "Task", "check_gain"]
 
 
-def _gain(value: float | npt.ArrayLike, name: str, task: str) -> float | np.ndarray:
+def check_gain(value: float | npt.ArrayLike, name: str, task: str) -> float | np.ndarray:
+    """A gain or weight: a number or one per row, finite and >= 0 (a copy); raises
+    InvalidValueError naming ``task`` and ``name``."""
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -84,7 +86,7 @@ class Task(abc.ABC):
         if not isinstance(name, str) or not name:
             raise InvalidValueError(f"task name: expected a non-empty string, got {name!r}")
         self.name = name
-        self._weight_spec: float | np.ndarray = _gain(weight, "weight", name)
+        self._weight_spec: float | np.ndarray = check_gain(weight, "weight", name)
         self._level = self._check_level(level)
         self._active = bool(active)
         self.model: RobotModel = None  # type: ignore[assignment]  # set by bind()
@@ -161,7 +163,7 @@ class Task(abc.ABC):
 
     @weight.setter
     def weight(self, value: float | npt.ArrayLike) -> None:
-        spec = _gain(value, "weight", self.name)
+        spec = check_gain(value, "weight", self.name)
         if self.model is not None:
             self.w[:] = broadcast_vector(spec, self.dim, f"task {self.name!r}: weight")
         self._weight_spec = spec
@@ -249,8 +251,8 @@ class MotionTask(Task):
         active: bool = True,
     ) -> None:
         super().__init__(name, weight=weight, level=level, active=active)
-        self._kp = _gain(kp, "kp", name)
-        self._kd = self._default_kd(self._kp) if kd is None else _gain(kd, "kd", name)
+        self._kp = check_gain(kp, "kp", name)
+        self._kd = self._default_kd(self._kp) if kd is None else check_gain(kd, "kd", name)
         self._kd_auto = kd is None
         self.drift = np.zeros(0)
         self.e = np.zeros(0)
@@ -290,7 +292,7 @@ class MotionTask(Task):
 
     @kp.setter
     def kp(self, value: float | npt.ArrayLike) -> None:
-        kp = _gain(value, "kp", self.name)
+        kp = check_gain(value, "kp", self.name)
         self._check_rows(kp, "kp")
         self._kp = kp
         if self._kd_auto:
@@ -307,7 +309,7 @@ class MotionTask(Task):
             self._kd_auto = True
             self._kd = self._default_kd(self._kp)
         else:
-            kd = _gain(value, "kd", self.name)
+            kd = check_gain(value, "kd", self.name)
             self._check_rows(kd, "kd")
             self._kd_auto = False
             self._kd = kd
