@@ -8,17 +8,18 @@ XML format of the project:
   elements: those are wrapped in a synthetic root element *on the same line*, so that every
   element keeps its true ``sourceline``. DTDs and entities are refused (no XXE), nothing is
   fetched from the network.
-* :class:`XmlSchema` validates a parsed tree against an XSD and turns libxml2's messages into
-  ``file:line: what is wrong; expected what`` sentences. It reads the XSD itself to know,
-  for every element, the children and attributes it may have and what each value must look
-  like (from the ``xs:documentation`` of the types), so that unknown names come with close
-  matches.
+* :class:`XmlSchema` validates a parsed tree against an XSD with checks of its own: it reads
+  the XSD to know, for every element, the children and attributes it may have and what each
+  value must look like (the simple types' facets, and their ``xs:documentation`` for the
+  words), and writes ``file:line: what is wrong; expected what`` sentences, unknown names
+  with close matches. No message depends on libxml2's wording; libxml2 validates too, as a
+  safety net for rules these checks do not cover.
 * :class:`Problems` collects ``(line, message)`` pairs and raises them all at once as one
   :class:`~ocra_utils.errors.TaskSetError` (``problems`` holds one ``file:line: message``
   string per problem, sorted by line).
 
 Only the first *syntax* error of a document is reported (libxml2's later messages are almost
-always consequences of the first); *schema* errors are all reported.
+always consequences of the first); *schema* errors are all reported, in one linear pass.
 """
 
 from __future__ import annotations
@@ -457,37 +458,6 @@ class ElementInfo:
     doc: str = ""
 
 
-def _paths(root: etree._Element) -> dict[str, etree._Element]:
-    """Every element by its XPath as libxml2 writes it (``/a/b[2]/c``), in one pass.
-
-    ``tree.getpath`` counts the preceding siblings of each element: quadratic over 10 000
-    siblings.
-    """
-    out: dict[str, etree._Element] = {}
-    stack = [(root, f"/{root.tag}")]
-    while stack:
-        element, path = stack.pop()
-        out[path] = element
-        kids = [k for k in element if isinstance(k.tag, str)]
-        if not kids:
-            continue
-        total: dict[str, int] = {}
-        for k in kids:
-            total[k.tag] = total.get(k.tag, 0) + 1
-        seen: dict[str, int] = {}
-        for k in kids:
-            n = seen[k.tag] = seen.get(k.tag, 0) + 1
-            stack.append((k, f"{path}/{k.tag}[{n}]" if total[k.tag] > 1 else f"{path}/{k.tag}"))
-    return out
-
-
-def _copy_tree(root: etree._Element) -> etree._Element:
-    """A deep copy of ``root`` in a document of its own (source lines are kept)."""
-    import copy
-
-    return copy.deepcopy(root)
-
-
 def _local(type_name: str) -> str:
     return type_name.split(":", 1)[1] if ":" in type_name else type_name
 
@@ -603,69 +573,165 @@ class XmlSchema:
 
     # ------------------------------------------------------------------ validation
     def validate(self, root: etree._Element, problems: Problems) -> list[etree._Element]:
-        """Validate ``root``; add one problem per schema error; return the faulty elements.
+        """Check ``root`` against the schema; add one problem per error; return the faulty
+        elements.
 
-        libxml2 stops checking the siblings that follow an element it did not expect, so the
-        validation runs again on a copy without those elements (a few rounds at most) until
-        every problem is found. ``root`` itself is never modified. libxml2's cost grows with
-        the square of the number of errors in one validation, so an invalid document is
-        validated in slices of :attr:`SLICE` top-level elements: the cost stays linear.
+        The checks are this class's own, driven by the schema's index (:meth:`info`): the
+        element names each element may contain, its attributes (known, required) and the
+        form of every value (the XSD simple types: numbers, booleans, integers, patterns,
+        enumerations, ranges, lists). Every problem of the document is found in one linear
+        pass, and no message depends on libxml2's wording. libxml2 still validates the tree
+        as a safety net: a rule the checks above do not cover (e.g. a ``maxOccurs``) is
+        reported with libxml2's own sentence. ``root`` is never modified.
         """
-        children = list(root)
-        step = self.SLICE
-        if len(children) <= step and self._valid(root.getroottree()):
-            return []
         faulty: list[etree._Element] = []
-        for start in range(0, max(len(children), 1), step):
-            faulty += self._validate_slice(root, children[start:start + step], problems)
-        return faulty
-
-    #: top-level elements validated together once a document is known to be invalid
-    SLICE = 200
-
-    def _validate_slice(self, root: etree._Element, children: list[etree._Element],
-                        problems: Problems) -> list[etree._Element]:
-        import copy as _copy
-
-        top = etree.Element(root.tag, dict(root.attrib))
-        top.sourceline = root.sourceline
-        top.text = root.text
-        origin: dict[etree._Element, etree._Element] = {top: root}
-        for child in children:
-            dup = _copy.deepcopy(child)
-            dup.tail = child.tail
-            top.append(dup)
-            origin.update(zip(dup.iter(), child.iter(), strict=True))
-        tree = top.getroottree()
-        faulty: list[etree._Element] = []
-        seen: set[tuple[int, str, str]] = set()
-        for _round in range(20):
-            if self._valid(tree):
-                break
-            unexpected = []
-            by_path: dict[str, etree._Element] | None = None
+        roots = [p for p in self.elements if "/" not in p]
+        if root.tag not in roots:
+            problems.add(root.sourceline, (
+                f"unknown root element <{root.tag}>; expected {expected_phrase(roots, '<>')}"
+                f"{_did_you_mean(str(root.tag), roots, '<>')}"
+            ))
+            return [root]
+        stack = [(root, root.tag)]
+        while stack:
+            element, path = stack.pop()
+            stack.extend(self._check_element(element, path, problems, faulty))
+        if not faulty and not self._valid(root.getroottree()):
             for err in self.schema.error_log:
-                element = None
-                if err.path:
-                    if by_path is None:  # one pass over the tree, not one xpath per error
-                        by_path = _paths(top)
-                    element = by_path.get(err.path)
-                if element is not None:
-                    faulty.append(origin.get(element, element))
-                    if "This element is not expected" in err.message:
-                        unexpected.append(element)
-                line, key, message = self._explain(err, element)
-                tag = (line, key, str(id(origin.get(element, element))))
-                if tag in seen:
-                    continue
-                seen.add(tag)
-                problems.add(line, message)
-            removable = [e for e in unexpected if e.getparent() is not None]
-            if not removable:
-                break
-            for element in removable:
-                element.getparent().remove(element)
+                msg = " ".join(err.message.split())
+                problems.add(err.line or root.sourceline,
+                             f"{msg}; expected a document that follows the schema")
+            faulty.append(root)
         return faulty
+
+    def _check_element(
+        self, element: etree._Element, path: str, problems: Problems,
+        faulty: list[etree._Element],
+    ) -> list[tuple[etree._Element, str]]:
+        """Check one element (attributes, text, child names); return its children to check."""
+        info = self.elements[path]
+        tag = str(element.tag)
+        line = element.sourceline
+        bad = False
+        for attr, value in element.attrib.items():
+            known = info.attributes.get(attr)
+            if known is None:
+                allowed = list(info.attributes)
+                problems.add(line, (
+                    f"<{tag}> takes no attributes, got {attr}=\"...\"; expected <{tag}> alone"
+                    if not allowed else
+                    f"unknown attribute '{attr}' on <{tag}>; expected "
+                    f"{expected_phrase(allowed)}{_did_you_mean(attr, allowed)}"
+                ))
+                bad = True
+                continue
+            fault = self.value_fault(known.type, value)
+            if fault is not None:
+                problems.add(line, _value_message(
+                    f"attribute {attr}=\"{value}\" of <{tag}>", fault, known.doc))
+                bad = True
+        for attr, known in info.attributes.items():
+            if known.required and attr not in element.attrib:
+                problems.add(line, f"<{tag}> has no '{attr}' attribute; expected "
+                             f"{attr}=\"...\" ({known.doc})")
+                bad = True
+        kids = [k for k in element if isinstance(k.tag, str)]
+        text = "".join([element.text or "", *((k.tail or "") for k in element)])
+        out: list[tuple[etree._Element, str]] = []
+        if info.text_type is not None:  # simple content: text only
+            if kids:
+                problems.add(line, f"<{tag}> must contain text only, not elements; expected "
+                             f"{info.text_doc or 'text'}")
+                bad = True
+            else:
+                fault = self.value_fault(info.text_type, element.text or "")
+                if fault is not None:
+                    doc = info.text_doc or "a valid value"
+                    value = " ".join((element.text or "").split())
+                    if fault[0] == "item":  # the list item that is wrong
+                        value, fault = fault[1], ("form", "")
+                    if fault[0] == "minLength" and not value:
+                        problems.add(line, f"<{tag}> is empty; expected {doc}")
+                    else:
+                        problems.add(line, _value_message(f"the text '{value}' of <{tag}>",
+                                                          fault, doc))
+                    bad = True
+        elif not info.children:  # empty content: attributes only
+            if kids or text.strip():
+                problems.add(line, f"<{tag}> must be empty; expected <{tag} ... /> with "
+                             "attributes only")
+                bad = True
+        else:  # element-only content
+            if text.strip():
+                problems.add(line, f"<{tag}> must contain only elements, not text; expected "
+                             f"{expected_phrase(info.children, '<>')} elements")
+                bad = True
+            allowed = list(dict.fromkeys(info.children))
+            for kid in kids:
+                if kid.tag in allowed:
+                    out.append((kid, f"{path}/{kid.tag}"))
+                    continue
+                known = any(p.rsplit("/", 1)[-1] == kid.tag for p in self.elements)
+                what = (f"element <{kid.tag}> is not allowed here" if known
+                        else f"unknown element <{kid.tag}>")
+                problems.add(kid.sourceline, (
+                    f"{what} inside <{tag}>; expected {expected_phrase(allowed, '<>')}"
+                    f"{'' if known else _did_you_mean(str(kid.tag), allowed, '<>')}"
+                ))
+                faulty.append(kid)
+        if bad:
+            faulty.append(element)
+        return out
+
+    # ------------------------------------------------------------------ values
+    def value_fault(self, type_name: str, value: str) -> tuple[str, str] | None:
+        """Why ``value`` is not of the XSD type ``type_name``: ``(facet, limit)``, with facet
+        ``"form"`` (not of the base type), ``"item"`` (a list item is not: ``limit`` is that
+        item), ``minInclusive``..., ``enumeration``, ``pattern`` or ``minLength``; ``None``
+        when it is."""
+        local = _local(type_name)
+        node = self._simple.get(local)
+        if node is None:
+            return _builtin_fault(local, value)
+        lst = node.find(f"{_XS}list")
+        if lst is not None:
+            item = lst.get("itemType", "xs:string")
+            for token in value.split():
+                if self.value_fault(item, token) is not None:
+                    return ("item", token)
+            return None
+        restriction = node.find(f"{_XS}restriction")
+        if restriction is None:
+            return None
+        base = restriction.get("base", "xs:string")
+        fault = self.value_fault(base, value)
+        if fault is not None:
+            return fault
+        collapsed = value if _local(base) == "string" else " ".join(value.split())
+        enums = [e.get("value") for e in restriction.findall(f"{_XS}enumeration")]
+        if enums and collapsed not in enums:
+            return ("enumeration", "")
+        patterns = [e.get("value") for e in restriction.findall(f"{_XS}pattern")]
+        if patterns and not any(re.fullmatch(p, collapsed) for p in patterns):
+            return ("pattern", "")
+        for facet in ("minLength", "maxLength", "length"):
+            limit = restriction.find(f"{_XS}{facet}")
+            if limit is None:
+                continue
+            n, size = int(limit.get("value")), len(collapsed)
+            if (facet == "minLength" and size < n) or (facet == "maxLength" and size > n) \
+                    or (facet == "length" and size != n):
+                return (facet, str(n))
+        for facet in ("minInclusive", "minExclusive", "maxInclusive", "maxExclusive"):
+            limit = restriction.find(f"{_XS}{facet}")
+            if limit is None:
+                continue
+            x, bound = float(collapsed), float(limit.get("value"))
+            ok = {"minInclusive": x >= bound, "minExclusive": x > bound,
+                  "maxInclusive": x <= bound, "maxExclusive": x < bound}[facet]
+            if not ok:
+                return (facet, limit.get("value"))
+        return None
 
     def _valid(self, tree: etree._ElementTree) -> bool:
         try:
@@ -674,121 +740,42 @@ class XmlSchema:
             raise TaskSetError(f"the document cannot be validated ({exc}); expected plain "
                                "XML elements, attributes and text") from None
 
-    _ATTR = re.compile(r"^Element '([^']+)', attribute '([^']+)': (.*)$", re.DOTALL)
-    _ELEM = re.compile(r"^Element '([^']+)': (.*)$", re.DOTALL)
 
-    def _explain(
-        self, err: etree._LogEntry, element: etree._Element | None
-    ) -> tuple[int, str, str]:
-        """``(line, dedup key, message)`` for one schema error."""
-        msg = " ".join(err.message.split())
-        line = err.line or (element.sourceline if element is not None else 1)
-        path = re.sub(r"\[\d+\]", "", err.path or "").strip("/")
-        info = self.info(path)
-        parent_info = self.info(path.rsplit("/", 1)[0]) if "/" in path else None
-        m = self._ATTR.match(msg)
-        if m:
-            el, attr, rest = m.groups()
-            return line, f"@{attr}", self._attribute_message(el, attr, rest, info, element)
-        m = self._ELEM.match(msg)
-        if m:
-            el, rest = m.groups()
-            required = re.match(r"The attribute '([^']+)' is required but missing", rest)
-            if required:
-                attr = required.group(1)
-                return line, f"@{attr}", self._attribute_message(el, attr, rest, info, element)
-            textual = ("is not a valid value" in rest or "[facet" in rest
-                       or "Element content is not allowed" in rest)
-            key = "text" if textual else rest
-            return line, key, self._element_message(el, rest, info, parent_info, path)
-        return line, "", f"{msg}; expected a document that follows the schema"
+_DOUBLE = re.compile(r"[+-]?((\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?|INF)|-INF|NaN")
+_INTEGER = re.compile(r"[+-]?\d+")
 
-    def _attribute_message(
-        self, el: str, attr: str, rest: str, info: ElementInfo | None,
-        element: etree._Element | None,
-    ) -> str:
-        allowed = list(info.attributes) if info else []
-        if "is not allowed" in rest:
-            if not allowed:
-                return f"<{el}> takes no attributes, got {attr}=\"...\"; expected <{el}> alone"
-            return (
-                f"unknown attribute '{attr}' on <{el}>; expected "
-                f"{expected_phrase(allowed)}{_did_you_mean(attr, allowed)}"
-            )
-        if "is required but missing" in rest:
-            doc = info.attributes[attr].doc if info and attr in info.attributes else "a value"
-            return f"<{el}> has no '{attr}' attribute; expected {attr}=\"...\" ({doc})"
-        value = element.get(attr) if element is not None else None
-        doc = info.attributes[attr].doc if info and attr in info.attributes else "a valid value"
-        target = f"attribute {attr}=\"{value}\" of <{el}>" if value is not None else \
-            f"attribute '{attr}' of <{el}>"
-        return self._value_message(target, rest, doc)
 
-    def _value_message(self, target: str, rest: str, doc: str) -> str:
-        m = re.search(r"\[facet '(\w+)'\] The value '([^']*)' (.*)", rest)
-        if m:
-            facet, _value, tail = m.groups()
-            if facet in ("minInclusive", "minExclusive", "maxInclusive", "maxExclusive"):
-                quoted = re.findall(r"'([^']*)'", tail)
-                if quoted:
-                    limit = quoted[-1]
-                    words = {
-                        "minInclusive": f"is below the minimum {limit}",
-                        "minExclusive": f"must be greater than {limit}",
-                        "maxInclusive": f"is above the maximum {limit}",
-                        "maxExclusive": f"must be less than {limit}",
-                    }[facet]
-                else:
-                    words = "is out of range"
-                return f"{target} {words}; expected {doc}"
-            if facet == "enumeration":
-                return f"{target} is not an allowed value; expected {doc}"
-            if facet in ("pattern", "minLength", "maxLength", "length"):
-                return f"{target} has the wrong form; expected {doc}"
-        return f"{target} is not valid; expected {doc}"
+def _builtin_fault(local: str, value: str) -> tuple[str, str] | None:
+    """Why ``value`` is not of the XSD built-in type ``local`` (``None`` if it is)."""
+    v = value.strip()
+    if local in ("double", "float", "decimal"):
+        return None if _DOUBLE.fullmatch(v) else ("form", "")
+    if local == "boolean":
+        return None if v in ("true", "false", "1", "0") else ("form", "")
+    if local in ("integer", "int", "long", "nonNegativeInteger", "positiveInteger"):
+        if not _INTEGER.fullmatch(v):
+            return ("form", "")
+        n = int(v)
+        if local == "nonNegativeInteger" and n < 0:
+            return ("form", "")
+        if local == "positiveInteger" and n < 1:
+            return ("form", "")
+        return None
+    return None  # string, token, NMTOKEN...: any text
 
-    def _element_message(
-        self, el: str, rest: str, info: ElementInfo | None, parent: ElementInfo | None,
-        path: str,
-    ) -> str:
-        parent_name = parent.path.rsplit("/", 1)[-1] if parent else None
-        if "This element is not expected" in rest:
-            allowed = list(dict.fromkeys(parent.children)) if parent else []
-            where = f" inside <{parent_name}>" if parent_name else ""
-            if not allowed:
-                return f"element <{el}> is not allowed{where}; expected no child elements"
-            known = info is not None
-            what = f"element <{el}> is not allowed here" if known else f"unknown element <{el}>"
-            return (
-                f"{what}{where}; expected {expected_phrase(allowed, '<>')}"
-                f"{'' if known else _did_you_mean(el, allowed, '<>')}"
-            )
-        if "No matching global declaration" in rest:
-            roots = [p for p in self.elements if "/" not in p]
-            return (
-                f"unknown root element <{el}>; expected {expected_phrase(roots, '<>')}"
-                f"{_did_you_mean(el, roots, '<>')}"
-            )
-        if "Missing child element" in rest:
-            want = re.search(r"Expected is \( ?(.*?) ?\)", rest)
-            names = [n.strip() for n in want.group(1).split(",")] if want else []
-            return f"<{el}> is missing a child element; expected {expected_phrase(names, '<>')}"
-        if "element-only" in rest:
-            kids = info.children if info else []
-            return (
-                f"<{el}> must contain only elements, not text; expected "
-                f"{expected_phrase(kids, '<>')} elements"
-            )
-        if "Element content is not allowed" in rest and "simple" in rest:
-            doc = info.text_doc if info else "text"
-            return f"<{el}> must contain text only, not elements; expected {doc}"
-        if "content type is empty" in rest:
-            return f"<{el}> must be empty; expected <{el} ... /> with attributes only"
-        if "is not a valid value" in rest or "[facet" in rest:
-            doc = info.text_doc if info and info.text_doc else "a valid value"
-            value = re.search(r"The value '([^']*)'", rest) or re.match(r"'([^']*)'", rest)
-            if "minLength" in rest and "length of '0'" in rest:
-                return f"<{el}> is empty; expected {doc}"
-            shown = f" '{value.group(1)}'" if value else ""
-            return self._value_message(f"the text{shown} of <{el}>", rest, doc)
-        return f"<{el}>: {rest}; expected what the schema allows for {path}"
+
+def _value_message(target: str, fault: tuple[str, str], doc: str) -> str:
+    """``target <what is wrong>; expected <doc>`` for a value fault of :meth:`value_fault`."""
+    facet, limit = fault
+    words = {
+        "minInclusive": f"is below the minimum {limit}",
+        "minExclusive": f"must be greater than {limit}",
+        "maxInclusive": f"is above the maximum {limit}",
+        "maxExclusive": f"must be less than {limit}",
+        "enumeration": "is not an allowed value",
+        "pattern": "has the wrong form",
+        "minLength": "has the wrong form",
+        "maxLength": "has the wrong form",
+        "length": "has the wrong form",
+    }.get(facet, "is not valid")
+    return f"{target} {words}; expected {doc}"

@@ -1,0 +1,61 @@
+"""Issue 10, item 6: schema errors come from the project's own checks, not libxml2's words."""
+
+from __future__ import annotations
+
+import pytest
+
+from ocra_control.taskset.parser import schema
+from ocra_utils.xml import Problems, read_xml
+
+BAD = """<taskset>
+  <task name="com" type="com"><params kp="-1" wieght="2" active="yes"/><desird/></task>
+  <task name="p" type="fullposture"><weights>1 x 2</weights></task>
+  <tsk name="q"/>
+</taskset>"""
+
+EXPECTED = [
+    "t.xml:2: attribute kp=\"-1\" of <params> is below the minimum 0; expected a number >= 0",
+    "t.xml:2: unknown attribute 'wieght' on <params>;",
+    "t.xml:2: attribute active=\"yes\" of <params> is not valid; expected true or false",
+    "t.xml:2: unknown element <desird> inside <task>;",
+    "t.xml:3: the text 'x' of <weights> is not valid; expected numbers separated by spaces",
+    "t.xml:4: unknown element <tsk> inside <taskset>;",
+]
+
+
+def _messages(sch):
+    doc = read_xml(BAD, root_tag="taskset")
+    problems = Problems("t.xml")
+    faulty = sch.validate(doc.root, problems)
+    return problems.messages(), faulty
+
+
+def test_messages_without_libxml2_messages(monkeypatch):
+    sch = schema()
+    normal, faulty = _messages(sch)
+
+    class Silent:  # a libxml2 that says nothing: the messages must not change
+        error_log = ()
+
+        def validate(self, tree):
+            return True
+
+    monkeypatch.setattr(sch, "schema", Silent())
+    silent, _ = _messages(sch)
+    assert silent == normal
+    assert len(normal) == len(EXPECTED)
+    for got, want in zip(sorted(normal), sorted(EXPECTED), strict=True):
+        assert got.startswith(want), (got, want)
+    assert {e.tag for e in faulty} >= {"params", "desird", "weights", "tsk"}
+
+
+@pytest.mark.parametrize("type_name, value, fault", [
+    ("nonNegative", "0", None), ("nonNegative", "-0.5", ("minInclusive", "0")),
+    ("positive", "0", ("minExclusive", "0")), ("xs:double", "1_000", ("form", "")),
+    ("xs:double", "1e-3", None), ("xs:boolean", "1", None), ("level", "-1", ("form", "")),
+    ("axes", "xq", ("pattern", "")), ("normalAxis", "+z", None),
+    ("normalAxis", "z", ("enumeration", "")), ("name", " ", ("minLength", "1")),
+    ("componentList", "fx tz", None), ("componentList", "fx fw", ("item", "fw")),
+])
+def test_value_faults(type_name, value, fault):
+    assert schema().value_fault(type_name, value) == fault
