@@ -217,7 +217,7 @@ HEIGHT = d.TaskType(
     read=_height_read, build=_height_build,
     to_spec=lambda t: {**d.servo_fields(t), "frame": t.frame, "extra": {"height": t.target}},
     write=lambda spec, w: w.sub("desired", w.num(spec.extra["height"])),
-    desired=d.DesiredForm((d.DesiredField("height", (1,), "m", "world z"),)),
+    desired=d.DesiredForm("none", (d.DesiredField("height", (1,), "m", "world z"),)),
     label=lambda spec: spec.frame,
 )
 

@@ -221,7 +221,7 @@ DESCRIPTION = _d.register_task_type(_d.TaskType(
     elements={"segment": "name", "offset": "poseVector", "weights": "numberList"},
     repeatable=frozenset({"offset"}),
     read=_read, build=_build, to_spec=_to_spec, write=_write,
-    desired=_d.DesiredForm((), doc="none: a contact holds (no-motion) its frame"),
+    desired=_d.DesiredForm("none", (), doc="none: a contact holds (no-motion) its frame"),
     label=lambda spec: spec.frame,
     notes=lambda spec: [f"{len(spec.points)} points", *contact_notes(spec)],
     default_kp=0.0, default_weight=1e4,

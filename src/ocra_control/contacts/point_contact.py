@@ -114,7 +114,7 @@ DESCRIPTION = _d.register_task_type(_d.TaskType(
     legacy=("contacttaskmanager",), params=dict(CONTACT_PARAMS),
     elements={"segment": "name", "offset": "poseVector", "weights": "numberList"},
     read=_read, build=_build, to_spec=_to_spec, write=_write,
-    desired=_d.DesiredForm((), doc="none: a contact holds (no-motion) its point"),
+    desired=_d.DesiredForm("none", (), doc="none: a contact holds (no-motion) its point"),
     label=lambda spec: spec.frame, notes=contact_notes, default_kp=0.0, default_weight=1e4,
     doc="a point contact with a friction cone", rank=6,
 ))

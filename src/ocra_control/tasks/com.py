@@ -132,7 +132,7 @@ DESCRIPTION = _d.register_task_type(_d.TaskType(
     params={**_d.SERVO_PARAMS, "axes": "axes"},
     elements={"desired": "poseVector", "weights": "numberList"},
     read=_read, build=_build, to_spec=_to_spec, write=_write,
-    desired=_d.DesiredForm((_d.POSITION,), _d.LINEAR_RATE, _d.LINEAR_ACC,
+    desired=_d.DesiredForm("position", (_d.POSITION,), _d.LINEAR_RATE, _d.LINEAR_ACC,
                            "world position of the centre of mass [m]"),
     label=lambda spec: "CoM",
     notes=lambda spec: [f"axes {spec.axes}"] if spec.axes != "xyz" else [],

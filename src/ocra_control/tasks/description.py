@@ -96,9 +96,13 @@ class DesiredField:
 
 @dataclass(frozen=True)
 class DesiredForm:
-    """What a client sends to move a task's target (``task.set_desired(**fields)``).
+    """What a client sends to move a task's target (in Python: ``task.set_desired(value,
+    velocity, acceleration)``).
 
     Attributes:
+        form: the wire protocol's name of this form (``"position"``, ``"orientation"``,
+            ``"pose"``, ``"posture"``, ``"wrench"``, ``"torque"``, ``"none"``): how requests
+            and streams encode it (``docs/protocol.md``).
         fields: the target fields (all optional in a message: a missing field is kept).
         velocity: the velocity reference's field (shape, unit), or ``None`` if the task takes
             none; sent as ``velocity``.
@@ -107,6 +111,7 @@ class DesiredForm:
         doc: one line on the form.
     """
 
+    form: str
     fields: tuple[DesiredField, ...]
     velocity: DesiredField | None = None
     acceleration: DesiredField | None = None
@@ -121,6 +126,7 @@ class DesiredForm:
     def as_dict(self) -> dict[str, Any]:
         """Plain data for the wire."""
         return {
+            "form": self.form,
             "fields": [f.as_dict() for f in self.fields],
             "velocity": None if self.velocity is None else self.velocity.as_dict(),
             "acceleration": None if self.acceleration is None else self.acceleration.as_dict(),

@@ -217,7 +217,7 @@ DESCRIPTION = _d.register_task_type(_d.TaskType(
     elements={"contact": "name", "desired": "poseVector", "weights": "numberList"},
     read=_read, build=_build, to_spec=_to_spec, write=_write,
     desired=_d.DesiredForm(
-        (_d.DesiredField("wrench", (6,), "N, Nm",
+        "wrench", (_d.DesiredField("wrench", (6,), "N, Nm",
                          "[fx fy fz tx ty tz] at the contact frame origin, world-aligned"),),
         doc="the total wrench of a contact"),
     label=lambda spec: f"contact {spec.contact}", default_kp=0.0, needs_contact=True,

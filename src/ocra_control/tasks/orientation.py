@@ -121,7 +121,7 @@ DESCRIPTION = _d.register_task_type(_d.TaskType(
               "weights": "numberList"},
     read=_read, build=_build, to_spec=_to_spec, write=_write,
     desired=_d.DesiredForm(
-        (_d.ORIENTATION,),
+        "orientation", (_d.ORIENTATION,),
         _d.DesiredField("velocity", (3,), "rad/s", "world-aligned angular velocity"),
         _d.DesiredField("acceleration", (3,), "rad/s^2", "world-aligned"),
         "world orientation of the frame"),

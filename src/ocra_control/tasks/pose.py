@@ -148,8 +148,8 @@ DESCRIPTION = _d.register_task_type(_d.TaskType(
               "weights": "numberList"},
     read=_read, build=_build, to_spec=_to_spec, write=_write,
     desired=_d.DesiredForm(
-        (_d.DesiredField("pose", (4, 4), "m", "world frame: a homogeneous transform (or a "
-                         "pinocchio.SE3)"),),
+        "pose", (_d.DesiredField("pose", (7,), "m, -", "[x y z, qx qy qz qw], world frame "
+                                 "(in Python: a pinocchio.SE3)"),),
         _d.TWIST, _d.SPATIAL_ACC, "world pose of the frame (position [m] and orientation)"),
     label=lambda spec: spec.frame,
     notes=lambda spec: [f"axes {spec.axes}"] if spec.axes != "xyz" else [],

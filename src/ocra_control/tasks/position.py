@@ -156,7 +156,7 @@ DESCRIPTION = register_task_type(TaskType(
     elements={"segment": "name", "offset": "poseVector", "desired": "poseVector",
               "weights": "numberList"},
     read=_read, build=_build, to_spec=_to_spec, write=_write,
-    desired=DesiredForm((POSITION,), LINEAR_RATE, LINEAR_ACC,
+    desired=DesiredForm("position", (POSITION,), LINEAR_RATE, LINEAR_ACC,
                         "world position of the point [m] (its selected axes are servoed)"),
     label=lambda spec: spec.frame, notes=lambda spec: (
         [f"axes {spec.axes}"] if spec.axes != "xyz" else []),

@@ -253,9 +253,10 @@ def _write(spec: Any, w: Any) -> None:
 
 
 _POSTURE_FORM = _d.DesiredForm(
+    "posture",
     (_d.DesiredField("q", ("n",), "rad or m", "one per joint of the task, in its order"),),
-    _d.DesiredField("v", ("n",), "rad/s or m/s"),
-    _d.DesiredField("a", ("n",), "rad/s^2 or m/s^2"),
+    _d.DesiredField("velocity", ("n",), "rad/s or m/s"),
+    _d.DesiredField("acceleration", ("n",), "rad/s^2 or m/s^2"),
     "joint positions of the task's joints",
 )
 

@@ -196,7 +196,7 @@ DESCRIPTION = _d.register_task_type(_d.TaskType(
               "desired": "poseVector", "weights": "numberList"},
     read=_read, build=_build, to_spec=_to_spec, write=_write,
     desired=_d.DesiredForm(
-        (_d.DesiredField("position", (3,), "m", "in the reference frame's axes"),),
+        "position", (_d.DesiredField("position", (3,), "m", "in the reference frame's axes"),),
         _d.DesiredField("velocity", (3,), "m/s", "in the reference frame's axes"),
         _d.DesiredField("acceleration", (3,), "m/s^2", "in the reference frame's axes"),
         "position of the point relative to the reference frame, in its axes"),

@@ -134,7 +134,8 @@ DESCRIPTION = _d.register_task_type(_d.TaskType(
               "weights": "numberList"},
     read=_read, build=_build, to_spec=_to_spec, write=_write,
     desired=_d.DesiredForm(
-        (_d.DesiredField("tau", ("n",), "Nm", "one per joint of the task, in its order"),),
+        "torque",
+        (_d.DesiredField("torque", ("n",), "Nm", "one per joint of the task, in its order"),),
         doc="joint torques of the task's joints"),
     label=lambda spec: "all joints" if spec.joints is None else f"{len(spec.joints)} joints",
     default_kp=0.0, doc="joint torques", rank=8,
