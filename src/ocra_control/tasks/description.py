@@ -306,7 +306,7 @@ def register_task_type(description: TaskType, *, replace: bool = False) -> TaskT
     for spelling, how in spellings:
         _NAMES[spelling] = (name, how)
     _ORDER.append(name)
-    _ORDER.sort(key=lambda n: (_REGISTRY[n].rank, _ORDER.index(n) if n in _ORDER else 0))
+    _ORDER.sort(key=lambda n: _REGISTRY[n].rank)  # stable: equal ranks keep their order
     return description
 
 
