@@ -1,0 +1,447 @@
+"""The client side: :class:`ControllerClient` (one server) and :class:`TaskConnection`
+(one of its tasks).
+
+::
+
+    with ControllerClient() as client:            # loopback server, namespace "ocra"
+        print(client.task_names())
+        hand = client.task("r_hand")
+        p = hand.get_state()["current"]
+        hand.set_desired(p + [0.05, 0.0, 0.0])  # one request, replied ok or an error
+        hand.open_stream(ttl=0.5, on_lost="current")
+        hand.stream(p, [0, 0, 0])               # binary frames, fire and forget, 1 kHz fine
+
+Requests block until the server's reply (a short timeout, ``request_timeout``); an error
+reply raises :class:`~ocra_coms.errors.RemoteError` with the server's error type and
+message. Streams never wait for anything.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import os
+import threading
+import time
+import uuid
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from ocra_utils import InvalidValueError, ProtocolError
+
+from . import wire
+from .errors import RemoteError, ServerUnavailableError
+from .session import client_config, open_session
+
+__all__ = ["ControllerClient", "TaskConnection"]
+
+
+class ControllerClient:
+    """A connection to one ``ControllerServer``.
+
+    Args:
+        namespace: the server's namespace (``ocra``).
+        connect / zenoh_config: where the server is (default ``tcp/127.0.0.1:7447``) or a
+            zenoh config file (TLS, credentials); or
+        session: an open zenoh session to use (not closed by the client).
+        timeout: how long :meth:`connect` waits for the server to answer [s].
+        request_timeout: how long one request waits for its reply [s].
+        client_id: this client's name in the server's lease table (default: random).
+    """
+
+    def __init__(
+        self,
+        namespace: str = wire.DEFAULT_NAMESPACE,
+        *,
+        connect: str | list[str] | None = None,
+        zenoh_config: str | os.PathLike | None = None,
+        session: zenoh.Session | None = None,
+        timeout: float = 5.0,
+        request_timeout: float = 2.0,
+        client_id: str | None = None,
+    ) -> None:
+        self.keys = wire.Keys(namespace)
+        self.client_id = wire.check_name(client_id or f"c{uuid.uuid4().hex[:12]}", "client_id")
+        self.timeout = float(timeout)
+        self.request_timeout = float(request_timeout)
+        self._conf = None if session else client_config(connect, zenoh_config)
+        self._own_session = session is None
+        self.session = session
+        self._queriers: dict[str, Any] = {}
+        self._objects: list[Any] = []
+        self._rid = itertools.count(1)
+        self._state_lock = threading.Condition()
+        self._robot: wire.RobotStateFrame | None = None
+        self._robot_count = 0
+        self._task_states: dict[str, wire.TaskStateFrame] = {}
+        self._server_alive = threading.Event()
+        self._server_gone = threading.Event()
+        self.server_info: dict[str, Any] = {}
+        self._model_info: dict[str, Any] | None = None
+
+    # ------------------------------------------------------------------ connection
+    def connect(self) -> ControllerClient:
+        """Open the session and wait (up to ``timeout``) for the server to say hello.
+
+        Raises:
+            ServerUnavailableError: no session could be opened, or no server answered.
+        """
+        if self.session is None:
+            self.session = open_session(self._conf)
+        s = self.session
+        k = self.keys
+        self._objects = [
+            s.liveliness().declare_token(k.client(self.client_id)),
+            s.declare_subscriber(k.robot_state, self._on_robot),
+            s.declare_subscriber(f"{k.namespace}/state/task/*", self._on_task),
+            s.liveliness().declare_subscriber(k.server, self._on_server, history=True),
+        ]
+        end = time.monotonic() + self.timeout
+        last: Exception | None = None
+        while True:
+            try:
+                self.server_info = self.request("hello", client=self.client_id,
+                                                _timeout=min(1.0, self.request_timeout))
+                return self
+            except (ServerUnavailableError, TimeoutError) as exc:
+                last = exc
+            if time.monotonic() >= end:
+                break
+            time.sleep(0.05)
+        self.close()
+        raise ServerUnavailableError(
+            f"no ocra server answered on namespace {k.namespace!r} within {self.timeout:g} s "
+            f"({last}); expected a running ocra-icub-server (or ControllerServer) reachable "
+            "with this connect endpoint / zenoh config") from None
+
+    def __enter__(self) -> ControllerClient:
+        if not self._objects:
+            self.connect()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Undeclare everything (the server's lease sees this client go) and close."""
+        for q in self._queriers.values():
+            with contextlib.suppress(Exception):
+                q.undeclare()
+        self._queriers = {}
+        for obj in self._objects:
+            with contextlib.suppress(Exception):
+                obj.undeclare()
+        self._objects = []
+        if self._own_session and self.session is not None:
+            with contextlib.suppress(Exception):
+                self.session.close()
+            self.session = None
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_robot(self, sample: zenoh.Sample) -> None:
+        try:
+            frame = wire.decode_robot_state(sample.payload.to_bytes())
+        except ProtocolError:
+            return
+        with self._state_lock:
+            self._robot = frame
+            self._robot_count += 1
+            self._state_lock.notify_all()
+
+    def _on_task(self, sample: zenoh.Sample) -> None:
+        try:
+            name = str(sample.key_expr).rsplit("/", 1)[-1]
+            frame = wire.decode_task_state(sample.payload.to_bytes())
+        except ProtocolError:
+            return
+        with self._state_lock:
+            self._task_states[name] = frame
+
+    def _on_server(self, sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.DELETE:
+            self._server_alive.clear()
+            self._server_gone.set()
+        else:
+            self._server_gone.clear()
+            self._server_alive.set()
+
+    @property
+    def server_gone(self) -> bool:
+        """True once the server's liveliness token has disappeared (it stopped or died)."""
+        return self._server_gone.is_set()
+
+    # ------------------------------------------------------------------ requests
+    def _querier(self, key: str, timeout: float) -> Any:
+        q = self._queriers.get((key, timeout))
+        if q is None:
+            if self.session is None:
+                raise ServerUnavailableError("the client is closed; call connect() first")
+            q = self.session.declare_querier(
+                key, timeout=timeout, priority=zenoh.Priority.INTERACTIVE_HIGH, express=True,
+                target=zenoh.QueryTarget.BEST_MATCHING)
+            self._queriers[(key, timeout)] = q
+        return q
+
+    def raw_request(self, key: str, payload: bytes, timeout: float | None = None) -> bytes:
+        """Send ``payload`` to a queryable and return the first reply's bytes."""
+        t = self.request_timeout if timeout is None else timeout
+        querier = self._querier(key, t)
+        for reply in querier.get(payload=payload):
+            if reply.ok is not None:
+                return reply.ok.payload.to_bytes()
+            err = reply.err
+            raise ServerUnavailableError(
+                f"{key}: zenoh error reply {err.payload.to_bytes()[:200]!r}")
+        raise ServerUnavailableError(f"{key}: no reply within {t:g} s; expected a running "
+                                     "ocra server on this namespace")
+
+    def _call(self, key: str, op: str, args: dict[str, Any], timeout: float | None) -> Any:
+        rid = next(self._rid)
+        payload = wire.encode_request(op, args, rid=rid)
+        msg = wire.decode_reply(self.raw_request(key, payload, timeout))
+        if not msg["ok"]:
+            err = msg.get("error") or {}
+            details = {k: v for k, v in err.items() if k not in ("type", "message")}
+            raise RemoteError(str(err.get("type", "Error")), str(err.get("message", "")),
+                              details, op=op)
+        return msg.get("result")
+
+    def request(self, op: str, _timeout: float | None = None, **args: Any) -> Any:
+        """A controller-level request; returns its ``result`` (see docs/protocol.md)."""
+        return self._call(self.keys.rpc, op, args, _timeout)
+
+    def task_request(self, task: str, op: str, _timeout: float | None = None,
+                     **args: Any) -> Any:
+        """A per-task request; returns its ``result``."""
+        wire.check_name(task, "task")
+        return self._call(self.keys.task_rpc(task), op, args, _timeout)
+
+    # ------------------------------------------------------------------ controller level
+    def ping(self) -> float:
+        """One request round trip [s]."""
+        t0 = time.perf_counter()
+        self.request("ping")
+        return time.perf_counter() - t0
+
+    def status(self) -> dict[str, Any]:
+        return self.request("status")
+
+    def model_info(self) -> dict[str, Any]:
+        if self._model_info is None:
+            self._model_info = self.request("model_info")
+        return self._model_info
+
+    def list_tasks(self) -> list[dict[str, Any]]:
+        """Every task with its type, parameters and desired-state form."""
+        return self.request("list_tasks")
+
+    def task_names(self) -> list[str]:
+        return [t["name"] for t in self.list_tasks()]
+
+    def add_tasks(self, taskset: str | os.PathLike) -> list[str]:
+        """Add a task set (XML text, or a path to a file read here), all or nothing."""
+        text = os.fspath(taskset)
+        if not text.lstrip().startswith("<"):
+            path = Path(text)
+            if not path.is_file():
+                raise InvalidValueError(f"task set {text!r}: neither XML text nor a file")
+            text = path.read_text()
+        return self.request("add_tasks", xml=text, _timeout=max(self.request_timeout, 10.0))
+
+    def remove_tasks(self, *names: str) -> list[str]:
+        return self.request("remove_tasks", names=list(names))
+
+    def remove_task(self, name: str) -> None:
+        self.remove_tasks(name)
+
+    def dump_taskset(self) -> str:
+        return self.request("dump_taskset")["xml"]
+
+    def start(self) -> str:
+        return self.request("start")
+
+    def pause(self) -> str:
+        return self.request("pause")
+
+    def stop_server(self) -> str:
+        """Ask the server to end its run (it prints its summary and exits)."""
+        return self.request("stop")
+
+    def help(self) -> dict[str, Any]:
+        return self.request("help")
+
+    def task(self, name: str) -> TaskConnection:
+        """A :class:`TaskConnection` to task ``name`` (checked to exist)."""
+        return TaskConnection(self, name)
+
+    def build_model(self) -> Any:
+        """A local ``RobotModel`` like the server's (iCub through ``ocra_icub`` if the
+        variant is known, else from the server's URDF path when it is readable here)."""
+        info = self.model_info()
+        try:
+            from ocra_icub import load_model  # type: ignore[import-not-found]
+
+            return load_model(info["variant"], floating_base=info["floating_base"])
+        except Exception:
+            from ocra_control import RobotModel
+
+            if info.get("urdf") and Path(info["urdf"]).is_file():
+                return RobotModel.from_urdf(info["urdf"], floating_base=info["floating_base"])
+            raise
+
+    # ------------------------------------------------------------------ published state
+    def robot_state(self, timeout: float = 1.0, *, newer_than: int | None = None
+                    ) -> wire.RobotStateFrame:
+        """The latest robot state publication (waits up to ``timeout`` for one, or for one
+        of a cycle after ``newer_than``)."""
+        end = time.monotonic() + timeout
+        with self._state_lock:
+            while (self._robot is None
+                   or (newer_than is not None and self._robot.cycle <= newer_than)):
+                left = end - time.monotonic()
+                if left <= 0:
+                    raise TimeoutError(f"no robot state within {timeout:g} s on "
+                                       f"{self.keys.robot_state}")
+                self._state_lock.wait(left)
+            return self._robot
+
+    def task_state(self, name: str) -> wire.TaskStateFrame | None:
+        """The latest published state of a task (``None`` before the first)."""
+        with self._state_lock:
+            return self._task_states.get(name)
+
+
+class TaskConnection:
+    """The client's handle on one server task (requests and a desired-state stream).
+
+    ``form`` (``position``, ``orientation``, ``pose``, ``posture``, ``wrench``, ``torque``
+    or ``none``) says which desired state the task takes; see docs/protocol.md.
+    """
+
+    def __init__(self, client: ControllerClient, name: str) -> None:
+        self.client = client
+        self.name = wire.check_name(name, "task")
+        info = client.task_request(name, "describe")
+        self.info: dict[str, Any] = info
+        self.form: str = info["form"]
+        self.value_field: str = info["desired_fields"]["value"]
+        self._pub: Any = None
+        self._seq = 0
+
+    def _r(self, op: str, **args: Any) -> Any:
+        return self.client.task_request(self.name, op, **args)
+
+    def describe(self) -> dict[str, Any]:
+        return self._r("describe")
+
+    # gains, weights, levels
+    def get_stiffness(self) -> Any:
+        return self._r("get_stiffness")
+
+    def set_stiffness(self, value: float | list[float]) -> Any:
+        return self._r("set_stiffness", value=_plain(value))
+
+    def get_damping(self) -> Any:
+        return self._r("get_damping")
+
+    def set_damping(self, value: float | list[float]) -> Any:
+        return self._r("set_damping", value=_plain(value))
+
+    def get_weight(self) -> list[float]:
+        return self._r("get_weight")
+
+    def set_weight(self, value: float | list[float], duration: float = 0.0) -> list[float]:
+        return self._r("set_weight", value=_plain(value), duration=duration)
+
+    def get_level(self) -> int:
+        return self._r("get_level")
+
+    def set_level(self, level: int, duration: float = 0.0) -> dict[str, Any]:
+        return self._r("set_level", level=level, duration=duration)
+
+    def get_priority(self, over: str) -> float:
+        return self._r("get_priority", over=over)
+
+    def set_priority(self, over: str, alpha: float, duration: float = 0.0) -> float:
+        """The hybrid controller's coefficient ``alpha(self, over)`` in [0, 1]."""
+        return self._r("set_priority", over=over, alpha=alpha, duration=duration)
+
+    def activate(self) -> bool:
+        return self._r("activate")
+
+    def deactivate(self) -> bool:
+        return self._r("deactivate")
+
+    def is_active(self) -> bool:
+        return self._r("is_active")
+
+    # states
+    def get_state(self) -> dict[str, Any]:
+        """``{"form", "active", "current", "desired", "error", ...}`` (arrays as numpy)."""
+        st = self._r("get_state")
+        for k in ("current", "desired", "error"):
+            st[k] = np.asarray(st[k], dtype=float)
+        return st
+
+    def get_desired(self) -> np.ndarray:
+        return np.asarray(self._r("get_desired"), dtype=float)
+
+    def get_error(self) -> np.ndarray:
+        return np.asarray(self._r("get_error"), dtype=float)
+
+    def set_desired(self, value: Any, velocity: Any = None, acceleration: Any = None) -> Any:
+        """Set the desired state by request (checked, replied)."""
+        args: dict[str, Any] = {self.value_field: _plain(value)}
+        if velocity is not None:
+            args["velocity"] = _plain(velocity)
+        if acceleration is not None:
+            args["acceleration"] = _plain(acceleration)
+        return self._r("set_desired", **args)
+
+    # stream
+    def open_stream(self, ttl: float | None = None, on_lost: str = "hold") -> dict[str, Any]:
+        """Claim the task's stream for this client and set what happens if it stops:
+        ``on_lost`` ``hold`` (keep the last reference), ``current`` (the task's current
+        state becomes its desired state) or ``deactivate``; after ``ttl`` seconds of robot
+        time without a reference, or when this client's session goes away."""
+        out = self._r("stream_open", client=self.client.client_id, ttl=ttl, on_lost=on_lost)
+        self._publisher()
+        return out
+
+    def close_stream(self) -> bool:
+        return self._r("stream_close")
+
+    def _publisher(self) -> Any:
+        if self._pub is None:
+            self._pub = self.client.session.declare_publisher(
+                self.client.keys.task_ref(self.name), priority=zenoh.Priority.REAL_TIME,
+                express=True, congestion_control=zenoh.CongestionControl.DROP)
+        return self._pub
+
+    def stream(self, value: Any, velocity: Any = None, acceleration: Any = None) -> int:
+        """Send one desired state as a binary frame (no reply; errors are counted by the
+        server and shown in its status). Returns the frame's sequence number."""
+        self._seq += 1
+        frame = wire.encode_reference(self.form, value, velocity, acceleration,
+                                      seq=self._seq, stamp=time.time())
+        self._publisher().put(frame)
+        return self._seq
+
+    def close(self) -> None:
+        if self._pub is not None:
+            with contextlib.suppress(Exception):
+                self._pub.undeclare()
+            self._pub = None
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value

@@ -1,0 +1,910 @@
+"""``ControllerServer``: a controller and a robot, a fixed-rate loop, and zenoh around them.
+
+Threads and who touches what:
+
+* the **control thread** (:meth:`ControllerServer.start`) owns the controller, the model
+  and the robot. Each cycle it applies the newest reference of every streamed task, reads
+  the robot, computes, steps, records and hands a publication snapshot over. Between
+  cycles (while it waits for the next deadline) it executes queued requests. Nothing else
+  ever mutates the controller, so a change never lands mid-cycle and a desired state is
+  applied whole or not at all.
+* zenoh's threads run the **callbacks**: a request is parsed (malformed ones are answered
+  with an error at once) and queued; a reference frame is decoded and stored as the
+  task's newest (latest-value semantics: a slow loop skips stale frames, never queues
+  them); a client liveliness change is noted. Callbacks never block and never call into
+  the controller.
+* a **reply thread** sends replies, and a **publisher thread** sends the snapshots: a
+  slow or dead subscriber can delay them, never the loop.
+
+Timing: with ``realtime=True`` the loop keeps a fixed period (``1 / rate``); a cycle that
+ends after its slot is an *overrun* (counted, and the schedule restarts from now instead of
+bursting to catch up). With ``realtime=False`` it runs as fast as it can (tests, batch
+runs). The robot's own clock always advances by ``robot.dt`` per cycle.
+"""
+
+from __future__ import annotations
+
+import collections
+import contextlib
+import math
+import threading
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from ocra_control import Contact, MotionTask, WholeBodyController, add_taskset, dump_taskset
+from ocra_utils import (
+    InvalidValueError,
+    OcraError,
+    ProtocolError,
+    Recorder,
+    TaskSetError,
+    UnknownTaskError,
+)
+
+from . import wire
+from .session import open_session, server_config
+from .tasktypes import (
+    FORMS,
+    apply_desired,
+    check_reference,
+    form_of,
+    parse_desired,
+    read_task,
+)
+
+__all__ = ["ControllerServer", "ServerStats"]
+
+MAX_PENDING_REQUESTS = 256
+HIST_BINS = 100_000  # cycle-time histogram: 1 us bins up to 0.1 s
+ON_LOST = ("hold", "current", "deactivate")
+
+
+@dataclass
+class ServerStats:
+    """Counters of a run (read them from any thread; they only grow)."""
+
+    cycles: int = 0
+    overruns: int = 0
+    fallbacks: int = 0
+    requests: int = 0
+    request_errors: int = 0
+    refs_received: int = 0
+    refs_applied: int = 0
+    refs_superseded: int = 0
+    ref_errors: int = 0
+    ref_latency_max: int = 0
+    leases_expired: int = 0
+    publish_skipped: int = 0
+    max_tau_ratio: float = 0.0
+
+
+class _Pending:
+    __slots__ = ("args", "op", "query", "rid", "task")
+
+    def __init__(self, query: Any, op: str, args: dict, rid: Any, task: str | None) -> None:
+        self.query, self.op, self.args, self.rid, self.task = query, op, args, rid, task
+
+
+class _Stream:
+    __slots__ = ("client", "last", "lost", "on_lost", "ttl")
+
+    def __init__(self, client: str | None, ttl: float | None, on_lost: str, now: float) -> None:
+        self.client, self.ttl, self.on_lost, self.last, self.lost = client, ttl, on_lost, now, False
+
+
+def _num(args: dict, key: str, default: Any = ..., *, minimum: float | None = None) -> float:
+    if key not in args or args[key] is None:
+        if default is ...:
+            raise ProtocolError(f"missing argument {key!r}")
+        return default
+    v = args[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ProtocolError(f"argument {key!r}: expected a finite number, got {v!r:.60}")
+    if minimum is not None and v < minimum:
+        raise InvalidValueError(f"argument {key!r}: expected >= {minimum}, got {v}")
+    return float(v)
+
+
+def _gain_value(args: dict, key: str = "value") -> float | np.ndarray:
+    if key not in args:
+        raise ProtocolError(f"missing argument {key!r} (a number or a list of numbers)")
+    v = args[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float, list)):
+        raise ProtocolError(f"argument {key!r}: expected a number or a list, got {v!r:.60}")
+    if isinstance(v, list):
+        if not v or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+            raise ProtocolError(f"argument {key!r}: expected a non-empty list of numbers")
+        arr = np.asarray(v, dtype=float)
+    else:
+        arr = np.asarray(float(v))
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0) or np.abs(arr).max() > 1e9:
+        raise InvalidValueError(f"argument {key!r}: expected finite values in [0, 1e9]")
+    return float(arr) if arr.ndim == 0 else arr
+
+
+class ControllerServer:
+    """Host ``controller`` and ``robot`` behind a zenoh protocol (``docs/protocol.md``).
+
+    Args:
+        controller: any :class:`~ocra_control.WholeBodyController`, built on the model the
+            robot's state is read into (``controller.model``).
+        robot: any :class:`~ocra_control.RobotInterface`. If it has ``set_acceleration``
+            (as :class:`~ocra_control.IntegratedRobot`), it gets ``result.dv`` before each
+            step; if it has ``contact_wrenches()``, those are published as measured.
+        namespace: the key prefix (``ocra``).
+        session: an open zenoh session to use (the server does not close it); or
+        listen / zenoh_config: how to open one (default: peer on ``tcp/127.0.0.1:7447``,
+            scouting off; see :mod:`ocra_coms.session`).
+        rate: control rate [Hz] (default ``1 / robot.dt``).
+        realtime: keep the period in wall-clock time, or run as fast as possible.
+        state_rate, task_state_rate: publication rates [Hz] (0: off), rounded to a whole
+            number of cycles.
+        recorder: a :class:`~ocra_utils.Recorder` that gets one row per cycle.
+        autostart: start in the ``running`` state (else ``paused`` until a ``start``).
+        on_cycle: called on the control thread after every cycle with ``(server, result)``.
+    """
+
+    def __init__(
+        self,
+        controller: WholeBodyController,
+        robot: Any,
+        *,
+        namespace: str = wire.DEFAULT_NAMESPACE,
+        session: zenoh.Session | None = None,
+        listen: str | list[str] | None = None,
+        zenoh_config: str | None = None,
+        rate: float | None = None,
+        realtime: bool = True,
+        state_rate: float = 100.0,
+        task_state_rate: float = 50.0,
+        recorder: Recorder | None = None,
+        autostart: bool = True,
+        on_cycle: Callable[[ControllerServer, Any], None] | None = None,
+        info: dict[str, Any] | None = None,
+    ) -> None:
+        self.controller = controller
+        self.model = controller.model
+        self.robot = robot
+        self.keys = wire.Keys(namespace)
+        dt = float(getattr(robot, "dt", controller.dt))
+        self.rate = float(rate) if rate else 1.0 / dt
+        if not (math.isfinite(self.rate) and self.rate > 0):
+            raise InvalidValueError(f"rate: expected a positive number [Hz], got {rate}")
+        self.period = 1.0 / self.rate
+        self.realtime = bool(realtime)
+        self._state_every = self._decimation(state_rate)
+        self._task_every = self._decimation(task_state_rate)
+        self.recorder = recorder
+        self.on_cycle = on_cycle
+        self.info = dict(info or {})
+        self.stats = ServerStats()
+        self.run_state = "running" if autostart else "paused"
+        self._has_acc = callable(getattr(robot, "set_acceleration", None))
+        self._has_wrenches = callable(getattr(robot, "contact_wrenches", None))
+        self._own_session = session is None
+        self._session_conf = None if session else server_config(listen, zenoh_config)
+        self.session = session
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._quit = threading.Event()
+        self._finished = threading.Event()
+        self._requests: collections.deque[_Pending] = collections.deque()
+        self._replies: collections.deque[tuple[Any, bytes]] = collections.deque()
+        self._reply_wake = threading.Event()
+        self._latest: dict[str, tuple[wire.Reference, int]] = {}
+        self._ref_errors: dict[str, str] = {}
+        self._gone_clients: list[str] = []
+        self._alive_clients: set[str] = set()
+        self._streams: dict[str, _Stream] = {}
+        self._applied: dict[str, tuple[int, int]] = {}  # task -> (seq, cycle)
+        self._outbox: tuple[bytes | None, list[tuple[str, bytes]]] | None = None
+        self._pub_wake = threading.Event()
+        self._cycle_times = np.zeros(4096)
+        self._compute_times = np.zeros(4096)
+        self._hist = np.zeros(HIST_BINS + 1, dtype=np.int64)  # 1 us bins of cycle times
+        self.last_result: Any = None
+        self.error: BaseException | None = None
+        self._threads: list[threading.Thread] = []
+        self._zenoh_objects: list[Any] = []
+        self._handlers = self._make_handlers()
+        self._stop_requested_by: str | None = None
+
+    def _decimation(self, rate: float) -> int:
+        if not rate or rate <= 0:
+            return 0
+        return max(1, round(self.rate / float(rate)))
+
+    # ------------------------------------------------------------------ life cycle
+    def start(self) -> ControllerServer:
+        """Open zenoh (if needed), declare the keys and start the threads."""
+        if self.session is None:
+            self.session = open_session(self._session_conf)
+        s = self.session
+        k = self.keys
+        self._zenoh_objects = [
+            s.declare_queryable(k.rpc, self._on_query),
+            s.declare_queryable(k.all_task_rpc, self._on_query),
+            s.declare_subscriber(k.all_task_refs, self._on_reference),
+            s.liveliness().declare_subscriber(k.all_clients, self._on_client, history=True),
+            s.liveliness().declare_token(k.server),
+        ]
+        self._robot_pub = s.declare_publisher(k.robot_state, express=True,
+                                              congestion_control=zenoh.CongestionControl.DROP)
+        self._events_pub = s.declare_publisher(k.events)
+        self._threads = [
+            threading.Thread(target=self._loop, name="ocra-control", daemon=True),
+            threading.Thread(target=self._reply_loop, name="ocra-replies", daemon=True),
+            threading.Thread(target=self._publish_loop, name="ocra-publish", daemon=True),
+        ]
+        for t in self._threads:
+            t.start()
+        return self
+
+    def __enter__(self) -> ControllerServer:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def stop(self) -> None:
+        """Ask the loop to end (it finishes the current cycle)."""
+        self._quit.set()
+        self._wake.set()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Wait until the loop has ended; True if it has."""
+        return self._finished.wait(timeout)
+
+    @property
+    def finished(self) -> bool:
+        return self._finished.is_set()
+
+    def close(self) -> None:
+        """Stop the loop, undeclare everything, close the session if it is the server's."""
+        self.stop()
+        for t in self._threads:
+            t.join(timeout=5.0)
+        self._threads = []
+        for obj in self._zenoh_objects:
+            with contextlib.suppress(Exception):
+                obj.undeclare()
+        self._zenoh_objects = []
+        for pub in list(getattr(self, "_task_pubs", {}).values()):
+            with contextlib.suppress(Exception):
+                pub.undeclare()
+        self._task_pubs = {}
+        if self._own_session and self.session is not None:
+            with contextlib.suppress(Exception):
+                self.session.close()
+            self.session = None
+
+    # ------------------------------------------------------------------ zenoh callbacks
+    def _on_query(self, query: zenoh.Query) -> None:
+        try:
+            key = str(query.key_expr)
+            task = None if key == self.keys.rpc else self.keys.task_of(key, "rpc")
+            payload = query.payload.to_bytes() if query.payload is not None else b""
+            op, args, rid = wire.decode_request(payload)
+        except ProtocolError as exc:
+            self.stats.requests += 1
+            self.stats.request_errors += 1
+            self._send(query, wire.error_reply("ProtocolError", str(exc)))
+            return
+        except Exception as exc:  # never let a callback raise into zenoh
+            self._send(query, wire.error_reply("ProtocolError", f"unreadable request: {exc}"))
+            return
+        self.stats.requests += 1
+        if op in ("ping", "help") and task is None:
+            self._send(query, self._answer(task, op, args, rid))  # read-only, no state
+            return
+        if len(self._requests) >= MAX_PENDING_REQUESTS or self._finished.is_set():
+            self.stats.request_errors += 1
+            why = "server stopped" if self._finished.is_set() else \
+                f"{MAX_PENDING_REQUESTS} requests already queued"
+            self._send(query, wire.error_reply("BusyError", f"{why}; retry later", rid=rid))
+            return
+        self._requests.append(_Pending(query, op, args, rid, task))
+        self._wake.set()
+
+    def _on_reference(self, sample: zenoh.Sample) -> None:
+        try:
+            task = self.keys.task_of(str(sample.key_expr), "ref")
+        except ProtocolError:
+            return
+        self.stats.refs_received += 1
+        try:
+            ref = wire.decode_reference(sample.payload.to_bytes())
+        except ProtocolError as exc:
+            self.stats.ref_errors += 1
+            self._ref_errors[task] = str(exc)
+            return
+        except Exception as exc:
+            self.stats.ref_errors += 1
+            self._ref_errors[task] = f"unreadable reference: {exc}"
+            return
+        with self._lock:
+            if task in self._latest:
+                self.stats.refs_superseded += 1
+            self._latest[task] = (ref, self.stats.cycles)
+
+    def _on_client(self, sample: zenoh.Sample) -> None:
+        cid = str(sample.key_expr).rsplit("/", 1)[-1]
+        with self._lock:
+            if sample.kind == zenoh.SampleKind.DELETE:
+                self._alive_clients.discard(cid)
+                self._gone_clients.append(cid)
+            else:
+                self._alive_clients.add(cid)
+
+    def _send(self, query: Any, payload: bytes) -> None:
+        self._replies.append((query, payload))
+        self._reply_wake.set()
+
+    def _reply_loop(self) -> None:
+        while True:
+            self._reply_wake.wait(0.05)
+            self._reply_wake.clear()
+            while self._replies:
+                query, payload = self._replies.popleft()
+                try:
+                    query.reply(query.key_expr, payload,
+                                encoding=zenoh.Encoding.APPLICATION_JSON)
+                except Exception:
+                    pass
+                finally:
+                    with contextlib.suppress(Exception):
+                        query.drop()
+            if self._finished.is_set() and not self._replies and not self._requests:
+                return
+
+    def _publish_loop(self) -> None:
+        self._task_pubs: dict[str, Any] = {}
+        while not (self._finished.is_set() and self._outbox is None):
+            if not self._pub_wake.wait(0.05):
+                continue
+            self._pub_wake.clear()
+            box, self._outbox = self._outbox, None
+            if box is None:
+                continue
+            robot, tasks = box
+            try:
+                if robot is not None:
+                    self._robot_pub.put(robot)
+                names = set()
+                for name, frame in tasks:
+                    names.add(name)
+                    pub = self._task_pubs.get(name)
+                    if pub is None:
+                        pub = self.session.declare_publisher(
+                            self.keys.task_state(name), express=True,
+                            congestion_control=zenoh.CongestionControl.DROP)
+                        self._task_pubs[name] = pub
+                    pub.put(frame)
+                if tasks:
+                    for name in set(self._task_pubs) - names:
+                        with contextlib.suppress(Exception):
+                            self._task_pubs.pop(name).undeclare()
+            except Exception:
+                pass
+
+    def event(self, kind: str, **fields: Any) -> None:
+        """Publish a JSON event on ``NS/events`` (from the publisher side, never blocking)."""
+        payload = wire.encode_reply({"event": kind, "cycle": self.stats.cycles,
+                                     "time": self.robot.time, **fields})
+        with contextlib.suppress(Exception):
+            self._events_pub.put(payload)
+
+    # ------------------------------------------------------------------ the loop
+    def _loop(self) -> None:
+        try:
+            self._run_loop()
+        except BaseException as exc:  # keep the error for the caller; never hang clients
+            self.error = exc
+            traceback.print_exc()
+        finally:
+            self._finished.set()
+            self._serve_requests()  # answer what is still queued
+            while self._requests:
+                p = self._requests.popleft()
+                self._send(p.query, wire.error_reply("BusyError", "server stopped"))
+            self._reply_wake.set()
+            self._pub_wake.set()
+            with contextlib.suppress(Exception):
+                self.event("stopped", reason=self._stop_requested_by or "stop")
+
+    def _run_loop(self) -> None:
+        q, v = self.robot.state()
+        self.model.update(q, v)
+        deadline = time.perf_counter()
+        while not self._quit.is_set():
+            if self.realtime:
+                while True:
+                    self._serve_requests()
+                    now = time.perf_counter()
+                    if now >= deadline or self._quit.is_set():
+                        break
+                    self._wake.wait(deadline - now)
+                    self._wake.clear()
+            else:
+                self._serve_requests()
+            if self._quit.is_set():
+                break
+            t0 = time.perf_counter()
+            if self.run_state == "running":
+                self._cycle(t0)
+            else:
+                time.sleep(0 if self.realtime else 1e-3)
+            end = time.perf_counter()
+            if self.realtime:
+                deadline += self.period
+                if end > deadline and self.run_state == "running":
+                    self.stats.overruns += 1
+                    deadline = end
+            elif self.run_state == "running" and end - t0 > self.period:
+                self.stats.overruns += 1
+
+    def _cycle(self, t0: float) -> None:
+        st = self.stats
+        st.cycles += 1
+        k = st.cycles
+        self._apply_references(k)
+        self._check_leases()
+        q, v = self.robot.state()
+        self.model.update(q, v)
+        result = self.controller.compute()
+        tau = result.tau
+        if not (result.ok and np.all(np.isfinite(tau))):
+            st.fallbacks += 1
+        if self._has_acc:
+            self.robot.set_acceleration(result.dv)
+        self.robot.step(tau)
+        t1 = time.perf_counter()
+        self.last_result = result
+        tmax = self.model.tau_max
+        ratio = float(np.max(np.abs(tau) / tmax)) if tau.size else 0.0
+        st.max_tau_ratio = max(st.max_tau_ratio, ratio)
+        i = k % self._cycle_times.size
+        self._compute_times[i] = t1 - t0
+        if (self._state_every and k % self._state_every == 0) or \
+                (self._task_every and k % self._task_every == 0):
+            self._snapshot(k, q, v, result)
+        if self.recorder is not None:
+            self._record(q, result, ratio, t1 - t0)
+        if self.on_cycle is not None:
+            self.on_cycle(self, result)
+        dtc = time.perf_counter() - t0
+        self._cycle_times[i] = dtc
+        self._hist[min(int(dtc * 1e6), HIST_BINS)] += 1
+
+    def _apply_references(self, k: int) -> None:
+        if not self._latest:
+            return
+        with self._lock:
+            pending, self._latest = self._latest, {}
+        tasks = self.controller.tasks
+        for name, (ref, rx) in pending.items():
+            task = tasks.get(name)
+            try:
+                if task is None:
+                    raise UnknownTaskError(name, tasks, "on this server")
+                pos, vel, acc = check_reference(task, ref)
+                apply_desired(task, pos, vel, acc)
+            except (OcraError, ValueError) as exc:
+                self.stats.ref_errors += 1
+                self._ref_errors[name] = str(exc)
+                continue
+            self.stats.refs_applied += 1
+            self.stats.ref_latency_max = max(self.stats.ref_latency_max, k - rx)
+            self._applied[name] = (ref.seq, k)
+            s = self._streams.get(name)
+            if s is not None:
+                s.last = self.robot.time
+                s.lost = False
+
+    def _check_leases(self) -> None:
+        gone: list[str] = []
+        if self._gone_clients:
+            with self._lock:
+                gone, self._gone_clients = self._gone_clients, []
+        if not self._streams:
+            return
+        now = self.robot.time
+        for name, s in list(self._streams.items()):
+            why = None
+            if s.client is not None and s.client in gone:
+                why = f"client {s.client!r} is gone"
+            elif s.ttl is not None and not s.lost and now - s.last > s.ttl:
+                why = f"no reference for {s.ttl:g} s"
+            if why is None or s.lost:
+                continue
+            s.lost = True
+            self.stats.leases_expired += 1
+            self._lost(name, s.on_lost)
+            self.event("stream_lost", task=name, reason=why, action=s.on_lost)
+            if s.client is not None and s.client in gone:
+                del self._streams[name]
+
+    def _lost(self, name: str, action: str) -> None:
+        task = self.controller.tasks.get(name)
+        if task is None or action == "hold":
+            return
+        if action == "deactivate":
+            with contextlib.suppress(Exception):
+                self.controller.deactivate(name)
+            return
+        cur, _, _ = read_task(task, self.model)
+        if cur.size:
+            with contextlib.suppress(Exception):
+                apply_desired(task, cur, None, None)
+
+    def _contact_wrenches(self, result: Any) -> tuple[list[str], np.ndarray]:
+        contacts = [t for t in self.controller.tasks.values() if isinstance(t, Contact)]
+        W = np.zeros((len(contacts), 6))
+        measured = self.robot.contact_wrenches() if self._has_wrenches else None
+        for i, c in enumerate(contacts):
+            w = None
+            if measured is not None:
+                w = measured.get(c.name, measured.get(getattr(c, "frame", ""), None))
+            if w is None:
+                f = result.contact_forces.get(c.name)
+                if f is not None:
+                    with contextlib.suppress(Exception):
+                        w = c.wrench(np.asarray(f))
+            if w is not None:
+                W[i] = w
+        return [c.name for c in contacts], W
+
+    def _snapshot(self, k: int, q: np.ndarray, v: np.ndarray, result: Any) -> None:
+        if self._outbox is not None:
+            self.stats.publish_skipped += 1
+        t = self.robot.time
+        robot = None
+        if self._state_every and k % self._state_every == 0:
+            _, W = self._contact_wrenches(result)
+            i = (k - 1) % self._cycle_times.size
+            timings = np.array([float(result.timings.get("total", math.nan)),
+                                float(self._cycle_times[i])])
+            robot = wire.encode_robot_state(k, t, bool(result.ok), self.run_state,
+                                            self.stats.overruns, q, v, result.tau, W, timings)
+        tasks: list[tuple[str, bytes]] = []
+        if self._task_every and k % self._task_every == 0:
+            for name, task in self.controller.tasks.items():
+                cur, des, err = read_task(task, self.model)
+                seq, rc = self._applied.get(name, (0, 0))
+                tasks.append((name, wire.encode_task_state(
+                    k, t, form_of(task).name, task.active, cur, des, err, seq, rc)))
+        self._outbox = (robot, tasks)
+        self._pub_wake.set()
+
+    def _record(self, q: np.ndarray, result: Any, ratio: float, compute: float) -> None:
+        row: dict[str, Any] = {"t": self.robot.time, "tau": result.tau, "tau_ratio": ratio,
+                               "cycle_time": compute, "ok": float(result.ok)}
+        for p in ("model", "tasks", "assembly", "solve", "total"):
+            if p in result.timings:
+                row[f"time/{p}"] = result.timings[p]
+        for name, e in self.controller.task_errors().items():
+            row[f"error/{name}"] = e
+        for name, f in result.contact_forces.items():
+            row[f"force/{name}"] = np.asarray(f).sum(axis=0)
+        if self.model.floating_base:
+            row["base"] = q[:3]
+        self.recorder.record(**row)
+
+    # ------------------------------------------------------------------ requests
+    def _serve_requests(self) -> None:
+        while self._requests:
+            p = self._requests.popleft()
+            self._send(p.query, self._answer(p.task, p.op, p.args, p.rid))
+
+    def _answer(self, task: str | None, op: str, args: dict, rid: Any) -> bytes:
+        table = self._handlers["task" if task is not None else "server"]
+        fn = table.get(op)
+        if fn is None:
+            self.stats.request_errors += 1
+            from ocra_utils import close_matches
+
+            near = close_matches(op, table)
+            hint = f"; did you mean {', '.join(near)}?" if near else ""
+            return wire.error_reply(
+                "ProtocolError", f"unknown {'task ' if task else ''}request {op!r}{hint} "
+                f"(expected one of: {', '.join(sorted(table))})", rid=rid)
+        try:
+            result = fn(task, args) if task is not None else fn(args)
+            return wire.encode_reply(result, rid=rid)
+        except TaskSetError as exc:
+            self.stats.request_errors += 1
+            return wire.error_reply("TaskSetError", str(exc), rid=rid,
+                                    details={"problems": list(exc.problems)})
+        except OcraError as exc:
+            self.stats.request_errors += 1
+            return wire.error_reply(type(exc).__name__, str(exc), rid=rid)
+        except (ValueError, TypeError, KeyError, IndexError, AttributeError) as exc:
+            self.stats.request_errors += 1
+            return wire.error_reply("InvalidValueError", f"{type(exc).__name__}: {exc}",
+                                    rid=rid)
+        except Exception as exc:  # a bug: say so, keep running
+            self.stats.request_errors += 1
+            return wire.error_reply("InternalError", f"{type(exc).__name__}: {exc}", rid=rid)
+
+    def _make_handlers(self) -> dict[str, dict[str, Callable[..., Any]]]:
+        server = {
+            "ping": lambda a: {"pong": True, "time": time.time()},
+            "help": self._help,
+            "hello": self._hello,
+            "status": lambda a: self.status(),
+            "model_info": lambda a: self.model_info(),
+            "list_tasks": lambda a: [self._describe(t) for t in self.controller.tasks.values()],
+            "add_tasks": self._add_tasks,
+            "remove_tasks": self._remove_tasks,
+            "dump_taskset": lambda a: {"xml": dump_taskset(self.controller)},
+            "start": lambda a: self._set_run_state("running"),
+            "pause": lambda a: self._set_run_state("paused"),
+            "stop": self._stop_request,
+        }
+        task = {
+            "describe": lambda n, a: self._describe(self._task(n)),
+            "get_stiffness": lambda n, a: np.asarray(self._motion(n).kp).tolist(),
+            "set_stiffness": self._set_kp,
+            "get_damping": lambda n, a: np.asarray(self._motion(n).kd).tolist(),
+            "set_damping": self._set_kd,
+            "get_weight": lambda n, a: self._task(n).weight.tolist(),
+            "set_weight": self._set_weight,
+            "get_level": lambda n, a: self._task(n).level,
+            "set_level": self._set_level,
+            "get_priority": self._get_priority,
+            "set_priority": self._set_priority,
+            "activate": lambda n, a: self._activate(n, True),
+            "deactivate": lambda n, a: self._activate(n, False),
+            "is_active": lambda n, a: self._task(n).active,
+            "get_state": self._get_state,
+            "get_desired": lambda n, a: self._get_state(n, a)["desired"],
+            "get_error": lambda n, a: self._get_state(n, a)["error"],
+            "set_desired": self._set_desired,
+            "stream_open": self._stream_open,
+            "stream_close": self._stream_close,
+        }
+        return {"server": server, "task": task}
+
+    def _help(self, args: dict) -> dict:
+        return {"protocol": wire.PROTOCOL_VERSION,
+                "server_requests": sorted(self._handlers["server"]),
+                "task_requests": sorted(self._handlers["task"]),
+                "forms": {k: {"value": f.value, "size": f.size, "rate_size": f.rate_size,
+                              "units": f.units} for k, f in FORMS.items()},
+                "docs": "docs/protocol.md"}
+
+    def _hello(self, args: dict) -> dict:
+        cid = args.get("client")
+        if cid is not None:
+            wire.check_name(cid, "client")
+        return {"protocol": wire.PROTOCOL_VERSION, "namespace": self.keys.namespace,
+                "state": self.run_state, "robot": self.model.name}
+
+    def status(self) -> dict[str, Any]:
+        """Run figures: state, cycles, overruns, timings, streams."""
+        st = self.stats
+        n = min(st.cycles, self._cycle_times.size)
+        ct = self._cycle_times[:n] if n else np.zeros(1)
+        with self._lock:
+            alive = sorted(self._alive_clients)
+        return {
+            "state": self.run_state, "cycle": st.cycles, "time": self.robot.time,
+            "rate": self.rate, "realtime": self.realtime, "overruns": st.overruns,
+            "fallbacks": st.fallbacks,
+            "cycle_time_median": float(np.median(ct)), "cycle_time_p95":
+                float(np.percentile(ct, 95)), "cycle_time_max": float(ct.max()),
+            "requests": st.requests, "request_errors": st.request_errors,
+            "refs_received": st.refs_received, "refs_applied": st.refs_applied,
+            "refs_superseded": st.refs_superseded, "ref_errors": st.ref_errors,
+            "ref_latency_max_cycles": st.ref_latency_max,
+            "last_ref_errors": dict(list(self._ref_errors.items())[-5:]),
+            "leases_expired": st.leases_expired, "publish_skipped": st.publish_skipped,
+            "max_tau_ratio": st.max_tau_ratio, "clients": alive,
+            "streams": {n: {"client": s.client, "ttl": s.ttl, "on_lost": s.on_lost,
+                            "lost": s.lost} for n, s in self._streams.items()},
+            "controller": type(self.controller).__name__,
+        }
+
+    def model_info(self) -> dict[str, Any]:
+        """What a client needs to build its own ``RobotModel``."""
+        m = self.model
+        urdf = getattr(m, "urdf_path", None)
+        return {
+            "robot": m.name, "variant": self.info.get("variant", m.name),
+            "urdf": None if urdf is None else str(urdf),
+            "floating_base": bool(m.floating_base), "nq": m.nq, "nv": m.nv, "na": m.na,
+            "joint_names": list(m.joint_names), "dt": float(self.robot.dt),
+            "rate": self.rate,
+            "contacts": [t.name for t in self.controller.tasks.values()
+                         if isinstance(t, Contact)],
+            "tau_max": np.asarray(m.tau_max).tolist(),
+            "controller": type(self.controller).__name__, **self.info,
+        }
+
+    def _describe(self, task: Any) -> dict[str, Any]:
+        d = dict(task.describe())
+        form = form_of(task)
+        d["form"] = form.name
+        d["desired_fields"] = {"value": form.value, "size": (task.dim if form.size is None
+                                                             else form.size),
+                               "rate_size": (task.dim if form.rate_size is None
+                                             else form.rate_size), "units": form.units}
+        d["is_contact"] = isinstance(task, Contact)
+        if hasattr(task, "joints"):
+            d["joints"] = list(task.joints)
+        return d
+
+    def _task(self, name: str) -> Any:
+        task = self.controller.tasks.get(name)
+        if task is None:
+            raise UnknownTaskError(name, self.controller.task_names, "on this server")
+        return task
+
+    def _motion(self, name: str) -> MotionTask:
+        task = self._task(name)
+        if not isinstance(task, MotionTask):
+            raise InvalidValueError(f"task {name!r} ({task.type_name}) has no stiffness or "
+                                    "damping; expected a motion task")
+        return task
+
+    def _set_kp(self, name: str, args: dict) -> Any:
+        task = self._motion(name)
+        task.kp = _gain_value(args)
+        return np.asarray(task.kp).tolist()
+
+    def _set_kd(self, name: str, args: dict) -> Any:
+        task = self._motion(name)
+        task.kd = _gain_value(args)
+        return np.asarray(task.kd).tolist()
+
+    def _set_weight(self, name: str, args: dict) -> Any:
+        task = self._task(name)
+        value = _gain_value(args)
+        duration = _num(args, "duration", 0.0, minimum=0.0)
+        if hasattr(self.controller, "set_weight"):
+            self.controller.set_weight(name, value, duration)
+        else:
+            if duration:
+                raise InvalidValueError("this controller changes weights at once only "
+                                        "(duration 0)")
+            task.weight = value
+        return task.weight.tolist()
+
+    def _set_level(self, name: str, args: dict) -> Any:
+        task = self._task(name)
+        lv = args.get("level")
+        if isinstance(lv, bool) or not isinstance(lv, int) or not 0 <= lv <= 1000:
+            raise ProtocolError(f"argument 'level': expected an integer in [0, 1000], got "
+                                f"{lv!r:.40}")
+        duration = _num(args, "duration", 0.0, minimum=0.0)
+        if hasattr(self.controller, "set_level"):
+            self.controller.set_level(name, lv, duration)
+            note = ""
+        else:
+            task.level = lv
+            note = f"{type(self.controller).__name__} weighs tasks and ignores levels"
+        return {"level": task.level, "note": note}
+
+    def _pair(self, name: str, args: dict) -> str:
+        other = args.get("over")
+        if not isinstance(other, str):
+            raise ProtocolError("argument 'over': expected the name of the other task")
+        self._task(name)
+        self._task(other)
+        if not hasattr(self.controller, "set_priority"):
+            raise InvalidValueError(f"{type(self.controller).__name__} has no priority "
+                                    "coefficients; expected the hybrid controller")
+        return other
+
+    def _get_priority(self, name: str, args: dict) -> float:
+        other = self._pair(name, args)
+        return float(self.controller.priority(name, other))
+
+    def _set_priority(self, name: str, args: dict) -> float:
+        other = self._pair(name, args)
+        alpha = _num(args, "alpha")
+        duration = _num(args, "duration", 0.0, minimum=0.0)
+        self.controller.set_priority(name, other, alpha, duration)
+        return float(self.controller.priority(name, other))
+
+    def _activate(self, name: str, on: bool) -> bool:
+        self._task(name)
+        if on:
+            self.controller.activate(name)
+        else:
+            self.controller.deactivate(name)
+        return self._task(name).active
+
+    def _get_state(self, name: str, args: dict) -> dict[str, Any]:
+        task = self._task(name)
+        cur, des, err = read_task(task, self.model)
+        seq, rc = self._applied.get(name, (0, 0))
+        return {"form": form_of(task).name, "active": task.active, "current": cur.tolist(),
+                "desired": des.tolist(), "error": err.tolist(), "cycle": self.stats.cycles,
+                "time": self.robot.time, "ref_seq": seq, "ref_cycle": rc}
+
+    def _set_desired(self, name: str, args: dict) -> dict[str, Any]:
+        task = self._task(name)
+        pos, vel, acc = parse_desired(task, args)
+        apply_desired(task, pos, vel, acc)
+        return {"applied_at_cycle": self.stats.cycles + 1}
+
+    def _stream_open(self, name: str, args: dict) -> dict[str, Any]:
+        self._task(name)
+        cid = args.get("client")
+        if cid is not None:
+            wire.check_name(cid, "client")
+        ttl = args.get("ttl")
+        if ttl is not None:
+            ttl = _num(args, "ttl", minimum=1e-3)
+        on_lost = args.get("on_lost", "hold")
+        if on_lost not in ON_LOST:
+            raise ProtocolError(f"argument 'on_lost': expected one of {ON_LOST}, got "
+                                f"{on_lost!r:.40}")
+        old = self._streams.get(name)
+        if old is not None and old.client not in (None, cid) and not old.lost:
+            with self._lock:
+                alive = old.client in self._alive_clients
+            if alive:
+                raise InvalidValueError(f"task {name!r} is streamed by client {old.client!r}; "
+                                        "one streaming client per task")
+        self._streams[name] = _Stream(cid, ttl, on_lost, self.robot.time)
+        return {"key": self.keys.task_ref(name), "form": form_of(self._task(name)).name}
+
+    def _stream_close(self, name: str, args: dict) -> bool:
+        self._task(name)
+        return self._streams.pop(name, None) is not None
+
+    def _add_tasks(self, args: dict) -> list[str]:
+        xml = args.get("xml")
+        if not isinstance(xml, str) or not xml.strip():
+            raise ProtocolError("argument 'xml': expected the text of an XML task set")
+        tasks = add_taskset(self.controller, xml)
+        self.event("tasks_added", names=[t.name for t in tasks])
+        return [t.name for t in tasks]
+
+    def _remove_tasks(self, args: dict) -> list[str]:
+        names = args.get("names")
+        if not isinstance(names, list) or not names or not all(isinstance(n, str)
+                                                                for n in names):
+            raise ProtocolError("argument 'names': expected a non-empty list of task names")
+        for n in names:  # all or none
+            self._task(n)
+        if len(set(names)) != len(names):
+            raise InvalidValueError(f"names: listed twice in {names}")
+        for n in names:
+            self.controller.remove_task(n)
+            self._streams.pop(n, None)
+            self._applied.pop(n, None)
+        self.event("tasks_removed", names=names)
+        return names
+
+    def _set_run_state(self, state: str) -> str:
+        self.run_state = state
+        self.event("state", state=state)
+        return state
+
+    def _stop_request(self, args: dict) -> str:
+        self._stop_requested_by = "stop request"
+        self._quit.set()
+        return "stopping"
+
+    # ------------------------------------------------------------------ figures
+    def cycle_time_quantiles(self, qs: tuple[float, ...] = (0.5, 0.95, 0.99)) -> list[float]:
+        """Quantiles of every cycle's duration so far (1 us resolution) [s]."""
+        total = int(self._hist.sum())
+        if total == 0:
+            return [math.nan for _ in qs]
+        c = np.cumsum(self._hist)
+        return [float(np.searchsorted(c, q * total) + 0.5) * 1e-6 for q in qs]
+
+    def cycle_time_max(self) -> float:
+        """The longest cycle so far [s] (1 us resolution; 0.1 s means 0.1 s or more)."""
+        nz = np.nonzero(self._hist)[0]
+        return float(nz[-1] + 1) * 1e-6 if nz.size else math.nan

@@ -1,0 +1,84 @@
+"""Zenoh sessions for servers and clients: loopback-only defaults, config files on top.
+
+The defaults keep everything on this machine: the server is a zenoh *peer* that listens on
+``tcp/127.0.0.1:7447`` only, with multicast scouting off; a client is a zenoh *client*
+that connects to that endpoint. A zenoh configuration file (JSON5, the format of zenoh's
+``DEFAULT_CONFIG.json5``) replaces the defaults: that is how TLS, user/password
+authentication, routers and other machines are set up. Explicit ``listen`` / ``connect``
+arguments still win over the file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Sequence
+
+import zenoh
+
+from ocra_utils import InvalidValueError
+
+__all__ = ["DEFAULT_ENDPOINT", "client_config", "open_session", "server_config"]
+
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+
+
+def _endpoints(value: str | Sequence[str] | None) -> list[str] | None:
+    if value is None:
+        return None
+    items = [value] if isinstance(value, str) else list(value)
+    for e in items:
+        if not isinstance(e, str) or "/" not in e:
+            raise InvalidValueError(f"endpoint {e!r}: expected PROTOCOL/ADDRESS, e.g. "
+                                    f"{DEFAULT_ENDPOINT!r}")
+    return items
+
+
+def _base(config_file: str | os.PathLike | None) -> tuple[zenoh.Config, bool]:
+    if config_file is None:
+        return zenoh.Config(), False
+    path = os.fspath(config_file)
+    if not os.path.isfile(path):
+        raise InvalidValueError(f"zenoh config {path!r}: no such file; expected a JSON5 "
+                                "zenoh configuration")
+    return zenoh.Config.from_file(path), True
+
+
+def server_config(listen: str | Sequence[str] | None = None,
+                  config_file: str | os.PathLike | None = None) -> zenoh.Config:
+    """A peer config: ``listen`` (default loopback only) and scouting off, or the file's."""
+    conf, from_file = _base(config_file)
+    eps = _endpoints(listen)
+    if not from_file:
+        conf.insert_json5("mode", '"peer"')
+        conf.insert_json5("scouting/multicast/enabled", "false")
+        eps = eps or [DEFAULT_ENDPOINT]
+    if eps is not None:
+        conf.insert_json5("listen/endpoints", json.dumps(eps))
+    return conf
+
+
+def client_config(connect: str | Sequence[str] | None = None,
+                  config_file: str | os.PathLike | None = None) -> zenoh.Config:
+    """A client config that connects to ``connect`` (default the loopback server)."""
+    conf, from_file = _base(config_file)
+    eps = _endpoints(connect)
+    if not from_file:
+        conf.insert_json5("mode", '"client"')
+        conf.insert_json5("scouting/multicast/enabled", "false")
+        eps = eps or [DEFAULT_ENDPOINT]
+    if eps is not None:
+        conf.insert_json5("connect/endpoints", json.dumps(eps))
+    return conf
+
+
+def open_session(conf: zenoh.Config) -> zenoh.Session:
+    """``zenoh.open`` with a clear error when no peer can be reached or auth fails."""
+    from .errors import ServerUnavailableError
+
+    try:
+        return zenoh.open(conf)
+    except zenoh.ZError as exc:
+        raise ServerUnavailableError(f"could not open a zenoh session: {exc}; expected a "
+                                     "server (or router) listening on the configured "
+                                     "endpoints, and matching TLS/credentials") from None
