@@ -61,6 +61,7 @@ from .tasktypes import (
 __all__ = ["ControllerServer", "ServerStats"]
 
 MAX_PENDING_REQUESTS = 256
+SPIN = 2e-4  # [s] before a deadline, poll instead of sleeping (wake-up jitter)
 HIST_BINS = 100_000  # cycle-time histogram: 1 us bins up to 0.1 s
 ON_LOST = ("hold", "current", "deactivate")
 
@@ -429,8 +430,11 @@ class ControllerServer:
                     now = time.perf_counter()
                     if now >= deadline or self._quit.is_set():
                         break
-                    self._wake.wait(deadline - now)
-                    self._wake.clear()
+                    if deadline - now > SPIN:
+                        self._wake.wait(deadline - now - SPIN)
+                        self._wake.clear()
+                    else:  # the last stretch: yield the GIL, wake on time
+                        time.sleep(0)
             else:
                 self._serve_requests()
             if self._quit.is_set():

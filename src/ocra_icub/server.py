@@ -1,0 +1,341 @@
+"""``ocra-icub-server``: iCub's whole-body controller as a server that clients talk to.
+
+With no arguments it stands iCub in MuJoCo with the standing task set, in real time at
+1 kHz, until Ctrl-C, serving the protocol of ``docs/protocol.md`` on loopback only
+(``tcp/127.0.0.1:7447``, namespace ``ocra``). A status line shows while it runs; at the end
+it prints a summary (``--summary-json FILE`` writes it as JSON too).
+
+Examples::
+
+    ocra-icub-server                                   # stand in MuJoCo until Ctrl-C
+    ocra-icub-server --no-realtime --duration 5        # 5 simulated seconds, fast
+    ocra-icub-server --taskset reaching --controller hocra --log run.npz
+    ocra-icub-server --zenoh-config tls.json5          # TLS, passwords, other machines
+
+Defaults can come from a config file (``--config FILE``, TOML or JSON, keys named like the
+options: ``controller = "hocra"``, ``rate = 500``); command-line options win.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import math
+import os
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ocra_coms import ControllerServer
+from ocra_coms.session import DEFAULT_ENDPOINT
+from ocra_control import (
+    HocraController,
+    HybridController,
+    IntegratedRobot,
+    WocraController,
+    add_taskset,
+)
+from ocra_utils import OcraError, Recorder
+
+__all__ = ["build_server", "find_taskset", "main", "summarize"]
+
+CONTROLLERS = {"wocra": WocraController, "hocra": HocraController, "hybrid": HybridController}
+SIMS = ("mujoco", "integrated")
+
+
+def _taskset_dirs() -> list[Path]:
+    here = Path(__file__).resolve()
+    dirs = [Path.cwd() / "tasksets", here.parents[2] / "tasksets", here.parent / "tasksets"]
+    env = os.environ.get("OCRA_TASKSETS")
+    if env:
+        dirs = [Path(p) for p in env.split(os.pathsep)] + dirs
+    return dirs
+
+
+def find_taskset(name_or_path: str) -> Path:
+    """A task set file: a path, or a name looked up (``standing``, ``icub_standing``,
+    ``icub_standing.xml``) in ``$OCRA_TASKSETS``, ``./tasksets`` and the shipped ones."""
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    names = [name_or_path, f"{name_or_path}.xml", f"icub_{name_or_path}.xml"]
+    tried = []
+    for d in _taskset_dirs():
+        for n in names:
+            cand = d / n
+            if cand.is_file():
+                return cand
+        tried.append(str(d))
+    shipped = sorted({f.stem for d in _taskset_dirs() if d.is_dir() for f in d.glob("*.xml")})
+    raise OcraError(f"task set {name_or_path!r}: not a file and not found in {tried}; "
+                    f"expected a path or one of {shipped}")
+
+
+def _make_robot(sim: str, fixed_base: bool, dt: float, viewer: bool) -> tuple[Any, str]:
+    if sim == "mujoco":
+        try:
+            from .sim import ICubSim
+        except ImportError as exc:  # MuJoCo missing: say so, fall back
+            print(f"ocra-icub-server: MuJoCo unavailable ({exc}); using --sim integrated",
+                  file=sys.stderr)
+        else:
+            return ICubSim(fixed_base=fixed_base, dt=dt, visual=viewer), "mujoco"
+    from .model import load_model
+
+    model = load_model(floating_base=not fixed_base)
+    return IntegratedRobot(model, dt=dt), "integrated"
+
+
+def build_server(args: argparse.Namespace) -> tuple[ControllerServer, dict[str, Any]]:
+    """The robot, the controller with its task set, and the server (not started)."""
+    dt = 1.0 / args.rate
+    robot, sim = _make_robot(args.sim, args.fixed_base, dt, args.viewer)
+    model = robot.model
+    q, v = robot.state()
+    model.update(q, v)
+    ctrl = CONTROLLERS[args.controller](model, solver=args.solver,
+                                        formulation=args.formulation, dt=dt)
+    default = "fixed_base" if args.fixed_base else "standing"
+    path = find_taskset(args.taskset or default)
+    add_taskset(ctrl, path)
+    recorder = None
+    if args.log:
+        recorder = Recorder(capacity=min(int(args.duration * args.rate) + 1, 10**6)
+                            if args.duration else 10_000,
+                            meta={"robot": model.name, "sim": sim, "controller": args.controller,
+                                  "taskset": str(path), "dt": dt})
+    info = {"variant": model.name, "sim": sim, "taskset": str(path)}
+    server = ControllerServer(
+        ctrl, robot, namespace=args.namespace, listen=args.listen,
+        zenoh_config=args.zenoh_config, rate=args.rate, realtime=args.realtime,
+        state_rate=args.state_rate, task_state_rate=args.task_state_rate,
+        recorder=recorder, info=info)
+    meta = {"sim": sim, "taskset": str(path), "controller": args.controller,
+            "solver": args.solver, "formulation": args.formulation}
+    return server, meta
+
+
+def summarize(server: ControllerServer, meta: dict[str, Any], wall: float, q0: np.ndarray,
+              stopped_by: str) -> dict[str, Any]:
+    """The end-of-run figures (what ``--summary-json`` writes)."""
+    st = server.stats
+    med, p95, p99 = server.cycle_time_quantiles((0.5, 0.95, 0.99))
+    q, _ = server.robot.state()
+    model = server.model
+    errors = {n: float(np.linalg.norm(e)) for n, e in server.controller.task_errors().items()}
+    out: dict[str, Any] = {
+        "robot": model.name, **meta, "rate": server.rate, "realtime": server.realtime,
+        "stopped_by": stopped_by, "cycles": st.cycles, "sim_time": server.robot.time,
+        "wall_time": wall,
+        "cycle_time_median_us": med * 1e6, "cycle_time_p95_us": p95 * 1e6,
+        "cycle_time_p99_us": p99 * 1e6, "cycle_time_max_us": server.cycle_time_max() * 1e6,
+        "overruns": st.overruns,
+        "overruns_per_10k": 1e4 * st.overruns / st.cycles if st.cycles else 0.0,
+        "fallbacks": st.fallbacks, "max_tau_ratio": st.max_tau_ratio,
+        "task_errors": errors, "requests": st.requests, "request_errors": st.request_errors,
+        "refs_applied": st.refs_applied, "ref_errors": st.ref_errors,
+        "ref_latency_max_cycles": st.ref_latency_max, "leases_expired": st.leases_expired,
+        "error": None if server.error is None else repr(server.error),
+    }
+    if model.floating_base:
+        drift = float(np.linalg.norm(q[:2] - q0[:2]))
+        dz = float(q[2] - q0[2])
+        out["base_drift_m"] = drift
+        out["base_height_change_m"] = dz
+        out["fell"] = bool(not np.all(np.isfinite(q)) or dz < -0.1)
+    else:
+        out["fell"] = False
+    return out
+
+
+def _table(s: dict[str, Any]) -> str:
+    rows = [
+        ("robot / simulation", f"{s['robot']} / {s['sim']}, {s['controller']} "
+                               f"({s['solver']}, {s['formulation']})"),
+        ("task set", s["taskset"]),
+        ("ran", f"{s['sim_time']:.3f} s simulated, {s['wall_time']:.2f} s wall, "
+                f"{s['cycles']} cycles at {s['rate']:g} Hz "
+                f"({'real time' if s['realtime'] else 'as fast as possible'}); "
+                f"stopped by {s['stopped_by']}"),
+        ("cycle time", f"median {s['cycle_time_median_us']:.0f} us, p95 "
+                       f"{s['cycle_time_p95_us']:.0f} us, max {s['cycle_time_max_us']:.0f} us"),
+        ("overruns", f"{s['overruns']} ({s['overruns_per_10k']:.1f} per 10 000 cycles)"),
+        ("QP fallbacks", str(s["fallbacks"])),
+        ("largest |tau| / tau_max", f"{s['max_tau_ratio']:.2f}"),
+        ("requests", f"{s['requests']} ({s['request_errors']} answered with an error)"),
+        ("references applied", f"{s['refs_applied']} ({s['ref_errors']} refused, latency "
+                               f"<= {s['ref_latency_max_cycles']} cycle)"),
+    ]
+    if "base_drift_m" in s:
+        rows.append(("base drift", f"{1e3 * s['base_drift_m']:.2f} mm horizontal, "
+                                   f"{1e3 * s['base_height_change_m']:+.2f} mm height"))
+    rows.append(("fell", "YES" if s["fell"] else "no"))
+    for name, e in sorted(s["task_errors"].items()):
+        rows.append((f"error {name}", f"{e:.4g}"))
+    if s.get("error"):
+        rows.append(("server error", s["error"]))
+    w = max(len(k) for k, _ in rows)
+    return "\n".join(f"  {k:<{w}}  {v}" for k, v in rows)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="ocra-icub-server", description=__doc__.splitlines()[0],
+        epilog="Protocol: docs/protocol.md. Clients: docs/clients.md.",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--config", help="defaults from a TOML or JSON file (keys = option names)")
+    p.add_argument("--taskset", help="task set name (standing, reaching, hierarchical, "
+                   "fixed_base) or path; default standing (fixed_base with --fixed-base)")
+    p.add_argument("--controller", choices=sorted(CONTROLLERS), default="wocra")
+    p.add_argument("--solver", default="daqp", help="QP solver (daqp, quadprog, proxsuite, "
+                   "or a qpsolvers backend)")
+    p.add_argument("--formulation", default="reduced", choices=["full", "reduced"])
+    p.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz]")
+    p.add_argument("--fixed-base", action="store_true", help="weld the root to the world")
+    p.add_argument("--sim", choices=SIMS, default="mujoco",
+                   help="mujoco (default) or integrated (the QP's own accelerations)")
+    p.add_argument("--realtime", action=argparse.BooleanOptionalAction, default=True,
+                   help="keep the period in wall-clock time (default) or run flat out")
+    p.add_argument("--duration", type=float, default=None,
+                   help="stop after this many simulated seconds (default: until Ctrl-C)")
+    p.add_argument("--viewer", action="store_true", help="open MuJoCo's viewer")
+    p.add_argument("--log", help="write per-cycle telemetry to this .npz (ocra-plot reads it)")
+    p.add_argument("--summary-json", help="write the end-of-run summary to this JSON file")
+    p.add_argument("--namespace", default="ocra", help="key prefix of this server")
+    p.add_argument("--listen", action="append", default=None,
+                   help=f"zenoh endpoint to listen on (repeatable; default {DEFAULT_ENDPOINT}"
+                   ", loopback only)")
+    p.add_argument("--zenoh-config", help="zenoh JSON5 config file (TLS, authentication, "
+                   "routers, other machines)")
+    p.add_argument("--state-rate", type=float, default=100.0,
+                   help="robot state publication rate [Hz] (0: off)")
+    p.add_argument("--task-state-rate", type=float, default=50.0,
+                   help="task state publication rate [Hz] (0: off)")
+    p.add_argument("--status-every", type=float, default=1.0,
+                   help="seconds between status lines (0: none)")
+    p.add_argument("--quiet", action="store_true", help="no status line, summary only")
+    return p
+
+
+def _load_config(path: str) -> dict[str, Any]:
+    text = Path(path).read_text()
+    if path.endswith(".json"):
+        data = json.loads(text)
+    else:
+        import tomllib
+
+        data = tomllib.loads(text)
+    if not isinstance(data, dict):
+        raise OcraError(f"{path}: expected a table of option = value")
+    return {k.replace("-", "_"): v for k, v in data.items()}
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = _parser()
+    pre, _ = parser.parse_known_args(argv)
+    if pre.config:
+        try:
+            defaults = _load_config(pre.config)
+        except (OSError, ValueError) as exc:
+            parser.error(f"--config {pre.config}: {exc}")
+        known = {a.dest for a in parser._actions}
+        unknown = sorted(set(defaults) - known)
+        if unknown:
+            parser.error(f"--config {pre.config}: unknown keys {unknown}")
+        parser.set_defaults(**defaults)
+    args = parser.parse_args(argv)
+    if not (math.isfinite(args.rate) and 1.0 <= args.rate <= 10000.0):
+        parser.error("--rate: expected a rate in [1, 10000] Hz")
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        parser.error("--duration: expected a positive number of seconds")
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``ocra-icub-server``."""
+    args = parse_args(argv)
+    try:
+        server, meta = build_server(args)
+    except OcraError as exc:
+        print(f"ocra-icub-server: {exc}", file=sys.stderr)
+        return 2
+    robot = server.robot
+    q0, _ = robot.state()
+    stopped_by = ["stop request"]
+    viewer = bool(args.viewer and hasattr(robot, "open_viewer") and robot.open_viewer())
+    duration = args.duration
+
+    def on_cycle(srv: ControllerServer, result: Any) -> None:
+        if duration is not None and srv.robot.time >= duration - 1e-9:
+            stopped_by[0] = "duration"
+            srv.stop()
+        if viewer and srv.stats.cycles % 16 == 0 and not robot.sync():
+            stopped_by[0] = "viewer closed"
+            srv.stop()
+
+    server.on_cycle = on_cycle
+
+    def on_signal(signum: int, frame: object) -> None:
+        stopped_by[0] = "Ctrl-C" if signum == signal.SIGINT else f"signal {signum}"
+        server.stop()
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    t0 = time.perf_counter()
+    try:
+        server.start()
+    except OcraError as exc:
+        print(f"ocra-icub-server: {exc}", file=sys.stderr)
+        return 2
+    eps = args.listen or ([DEFAULT_ENDPOINT] if not args.zenoh_config else
+                          [f"(from {args.zenoh_config})"])
+    print(f"ocra-icub-server: {meta['controller']} on {server.model.name} ({meta['sim']}), "
+          f"task set {Path(meta['taskset']).name}, {server.rate:g} Hz "
+          f"{'real time' if server.realtime else 'as fast as possible'}; namespace "
+          f"{args.namespace!r} on {', '.join(eps)}; Ctrl-C stops", flush=True)
+    tty = sys.stderr.isatty()
+    next_status = time.perf_counter() + args.status_every
+    try:
+        while not server.wait(0.1):
+            if args.quiet or not args.status_every:
+                continue
+            if time.perf_counter() >= next_status:
+                next_status += args.status_every
+                s = server.stats
+                med, p95 = server.cycle_time_quantiles((0.5, 0.95))
+                with server._lock:
+                    n_clients = len(server._alive_clients)
+                line = (f"t {robot.time:8.2f} s  cycles {s.cycles}  cycle {med * 1e6:.0f}/"
+                        f"{p95 * 1e6:.0f} us (median/p95)  overruns {s.overruns}  "
+                        f"fallbacks {s.fallbacks}  clients {n_clients}  "
+                        f"refs {s.refs_applied}")
+                print(("\r" + line) if tty else line, end="" if tty else "\n",
+                      file=sys.stderr, flush=True)
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+        wall = time.perf_counter() - t0
+        server.close()
+        if tty and not args.quiet:
+            print(file=sys.stderr)
+    summary = summarize(server, meta, wall, q0, stopped_by[0])
+    print("summary:")
+    print(_table(summary), flush=True)
+    if args.summary_json:
+        Path(args.summary_json).write_text(json.dumps(summary, indent=2) + "\n")
+    if server.recorder is not None and args.log:
+        server.recorder.save(args.log)
+        print(f"  telemetry saved to {args.log} (ocra-plot {args.log})")
+    with contextlib.suppress(Exception):
+        robot.close()
+    return 0 if server.error is None and not summary["fell"] else 1
+
+
+if __name__ == "__main__":
+    threading.current_thread().name = "main"
+    sys.exit(main())
