@@ -6,10 +6,13 @@ loop; clients (:class:`ControllerClient`, :class:`TaskConnection`, :class:`Traje
 processes or machines. The protocol is ``docs/protocol.md``.
 """
 
+from .client import ControllerClient, TaskConnection
 from .errors import RemoteError, ServerUnavailableError
+from .manager import ClientManager
 from .server import ControllerServer, ServerStats
 from .session import DEFAULT_ENDPOINT, client_config, open_session, server_config
 from .tasktypes import FORMS, TASK_FORMS, Form
+from .trajectory import Termination, TrajectoryThread
 from .wire import DEFAULT_NAMESPACE, PROTOCOL_VERSION, Keys
 
 __all__ = [
@@ -18,12 +21,17 @@ __all__ = [
     "FORMS",
     "PROTOCOL_VERSION",
     "TASK_FORMS",
+    "ClientManager",
+    "ControllerClient",
     "ControllerServer",
     "Form",
     "Keys",
     "RemoteError",
     "ServerStats",
     "ServerUnavailableError",
+    "TaskConnection",
+    "Termination",
+    "TrajectoryThread",
     "client_config",
     "open_session",
     "server_config",

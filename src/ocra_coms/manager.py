@@ -1,0 +1,133 @@
+"""``ClientManager``: run a user's client (``initialize`` / ``loop`` / ``release``) at a rate.
+
+::
+
+    class Wave:
+        def initialize(self, client):           # once, connected
+            self.hand = client.task("r_hand")
+            ...
+        def loop(self, client, t):              # every period, t = seconds since start
+            ...                                  # return False to finish
+        def release(self, client):              # once, always (also after an error)
+            ...
+
+    ClientManager(Wave(), rate=100).run(duration=10)
+
+The manager connects (:class:`~ocra_coms.client.ControllerClient`), calls ``initialize``,
+then ``loop`` every period until ``loop`` returns ``False``, ``duration`` elapses, Ctrl-C is
+pressed or the server goes away (its liveliness token disappears), then ``release`` and
+closes. It warns once if the loop runs more than 1.3 times slower than asked (as OCRA's).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import sys
+import threading
+import time
+from typing import Any
+
+from ocra_utils import InvalidValueError
+
+from .client import ControllerClient
+
+__all__ = ["ClientManager"]
+
+
+class ClientManager:
+    """Run ``user_client`` against a server (see the module docstring).
+
+    Args:
+        user_client: an object with ``loop(client, t)``, and optionally ``initialize(client)``
+            and ``release(client)``.
+        rate: loop rate [Hz].
+        client: a :class:`ControllerClient` (connected or not); default: one built from
+            ``client_options`` (namespace, connect, zenoh_config, timeout...).
+    """
+
+    def __init__(self, user_client: Any, *, rate: float = 100.0,
+                 client: ControllerClient | None = None, **client_options: Any) -> None:
+        if not callable(getattr(user_client, "loop", None)):
+            raise InvalidValueError("user_client: expected an object with a loop(client, t) "
+                                    "method")
+        if not (rate > 0):
+            raise InvalidValueError(f"rate: expected a positive number [Hz], got {rate}")
+        self.user = user_client
+        self.period = 1.0 / float(rate)
+        self.client = client or ControllerClient(**client_options)
+        self._stop = threading.Event()
+        self.stopped_by = ""
+        self.loops = 0
+        self.slow_warned = False
+
+    def stop(self) -> None:
+        """Ask the loop to end (thread-safe)."""
+        self.stopped_by = self.stopped_by or "stop()"
+        self._stop.set()
+
+    def run(self, duration: float | None = None) -> int:
+        """Connect, run, release; returns 0 on a clean end, 1 after an error."""
+        main = threading.current_thread() is threading.main_thread()
+        old = None
+        if main:
+            def on_sigint(signum: int, frame: object) -> None:
+                self.stopped_by = "Ctrl-C"
+                self._stop.set()
+
+            old = signal.signal(signal.SIGINT, on_sigint)
+        code = 0
+        try:
+            if not self.client._objects:
+                self.client.connect()
+            init = getattr(self.user, "initialize", None)
+            if callable(init):
+                init(self.client)
+            t0 = time.perf_counter()
+            nxt = t0
+            window_start, window_loops = t0, 0
+            while not self._stop.is_set():
+                now = time.perf_counter()
+                t = now - t0
+                if duration is not None and t >= duration:
+                    self.stopped_by = "duration"
+                    break
+                if self.client.server_gone:
+                    self.stopped_by = "server gone"
+                    break
+                if self.user.loop(self.client, t) is False:
+                    self.stopped_by = "loop returned False"
+                    break
+                self.loops += 1
+                window_loops += 1
+                if now - window_start >= 2.0:
+                    actual = (now - window_start) / window_loops
+                    if actual > 1.3 * self.period and not self.slow_warned:
+                        print(f"ocra client: loop period {actual * 1e3:.1f} ms, asked "
+                              f"{self.period * 1e3:.1f} ms", file=sys.stderr)
+                        self.slow_warned = True
+                    window_start, window_loops = now, 0
+                nxt += self.period
+                delay = nxt - time.perf_counter()
+                if delay > 0:
+                    self._stop.wait(delay)
+                else:
+                    nxt = time.perf_counter()
+        except Exception as exc:
+            print(f"ocra client: {type(exc).__name__}: {exc}", file=sys.stderr)
+            self.stopped_by = self.stopped_by or f"error: {exc}"
+            code = 1
+        finally:
+            rel = getattr(self.user, "release", None)
+            if callable(rel):
+                try:
+                    rel(self.client)
+                except Exception as exc:
+                    print(f"ocra client: release: {type(exc).__name__}: {exc}",
+                          file=sys.stderr)
+                    code = 1
+            with contextlib.suppress(Exception):
+                self.client.close()
+            if old is not None:
+                signal.signal(signal.SIGINT, old)
+        return code
