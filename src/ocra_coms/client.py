@@ -89,20 +89,22 @@ class ControllerClient:
         Raises:
             ServerUnavailableError: no session could be opened, or no server answered.
         """
-        if self.session is None:
-            self.session = open_session(self._conf)
-        s = self.session
         k = self.keys
-        self._objects = [
-            s.liveliness().declare_token(k.client(self.client_id)),
-            s.declare_subscriber(k.robot_state, self._on_robot),
-            s.declare_subscriber(f"{k.namespace}/state/task/*", self._on_task),
-            s.liveliness().declare_subscriber(k.server, self._on_server, history=True),
-        ]
         end = time.monotonic() + self.timeout
         last: Exception | None = None
         while True:
             try:
+                if self.session is None:  # retried: the server may still be starting
+                    self.session = open_session(self._conf)
+                if not self._objects:
+                    s = self.session
+                    self._objects = [
+                        s.liveliness().declare_token(k.client(self.client_id)),
+                        s.declare_subscriber(k.robot_state, self._on_robot),
+                        s.declare_subscriber(f"{k.namespace}/state/task/*", self._on_task),
+                        s.liveliness().declare_subscriber(k.server, self._on_server,
+                                                          history=True),
+                    ]
                 self.server_info = self.request("hello", client=self.client_id,
                                                 _timeout=min(1.0, self.request_timeout))
                 return self
@@ -114,7 +116,7 @@ class ControllerClient:
         self.close()
         raise ServerUnavailableError(
             f"no ocra server answered on namespace {k.namespace!r} within {self.timeout:g} s "
-            f"({last}); expected a running ocra-icub-server (or ControllerServer) reachable "
+            f"(last: {last}); expected a running ocra-icub-server (or ControllerServer) reachable "
             "with this connect endpoint / zenoh config") from None
 
     def __enter__(self) -> ControllerClient:

@@ -38,11 +38,13 @@ import numpy as np
 import zenoh
 
 from ocra_control import Contact, MotionTask, WholeBodyController, add_taskset, dump_taskset
+from ocra_control.transitions import Ramp, TransitionManager
 from ocra_utils import (
     InvalidValueError,
     OcraError,
     ProtocolError,
     Recorder,
+    ShapeError,
     TaskSetError,
     UnknownTaskError,
 )
@@ -82,6 +84,7 @@ class ServerStats:
     ref_latency_max: int = 0
     leases_expired: int = 0
     publish_skipped: int = 0
+    compute_errors: int = 0
     max_tau_ratio: float = 0.0
 
 
@@ -208,6 +211,8 @@ class ControllerServer:
         self._pub_wake = threading.Event()
         self._cycle_times = np.zeros(4096)
         self._compute_times = np.zeros(4096)
+        self._ramps = TransitionManager()
+        self._last_compute_error = ""
         self._hist = np.zeros(HIST_BINS + 1, dtype=np.int64)  # 1 us bins of cycle times
         self.last_result: Any = None
         self.error: BaseException | None = None
@@ -459,9 +464,14 @@ class ControllerServer:
         k = st.cycles
         self._apply_references(k)
         self._check_leases()
+        if len(self._ramps):
+            self._ramps.advance(self.period)
         q, v = self.robot.state()
         self.model.update(q, v)
-        result = self.controller.compute()
+        try:
+            result = self.controller.compute()
+        except Exception as exc:  # a bug below: keep the robot safe and the server up
+            result = self._safe_result(exc)
         tau = result.tau
         if not (result.ok and np.all(np.isfinite(tau))):
             st.fallbacks += 1
@@ -485,6 +495,25 @@ class ControllerServer:
         dtc = time.perf_counter() - t0
         self._cycle_times[i] = dtc
         self._hist[min(int(dtc * 1e6), HIST_BINS)] += 1
+
+    def _safe_result(self, exc: Exception) -> Any:
+        """The controller's documented fallback when ``compute`` itself raised."""
+        from ocra_control import ControllerResult, ControllerStatus
+
+        msg = f"{type(exc).__name__}: {exc}"
+        if self.stats.compute_errors == 0 or msg != self._last_compute_error:
+            traceback.print_exc()
+        self.stats.compute_errors += 1
+        self._last_compute_error = msg
+        try:
+            tau = np.asarray(self.controller.fallback_torque(), dtype=float)
+        except Exception:
+            tau = np.zeros(self.model.na)
+        if not np.all(np.isfinite(tau)):
+            tau = np.zeros(self.model.na)
+        tau = np.clip(tau, -self.model.tau_max, self.model.tau_max)
+        return ControllerResult(tau=tau, dv=np.zeros(self.model.nv), contact_forces={},
+                                status=ControllerStatus.FALLBACK, message=msg)
 
     def _apply_references(self, k: int) -> None:
         if not self._latest:
@@ -708,7 +737,8 @@ class ControllerServer:
             "refs_superseded": st.refs_superseded, "ref_errors": st.ref_errors,
             "ref_latency_max_cycles": st.ref_latency_max,
             "last_ref_errors": dict(list(self._ref_errors.items())[-5:]),
-            "leases_expired": st.leases_expired, "publish_skipped": st.publish_skipped,
+            "leases_expired": st.leases_expired, "compute_errors": st.compute_errors,
+            "publish_skipped": st.publish_skipped,
             "max_tau_ratio": st.max_tau_ratio, "clients": alive,
             "streams": {n: {"client": s.client, "ttl": s.ttl, "on_lost": s.on_lost,
                             "lost": s.lost} for n, s in self._streams.items()},
@@ -757,26 +787,40 @@ class ControllerServer:
                                     "damping; expected a motion task")
         return task
 
+    @staticmethod
+    def _sized(task: Any, value: float | np.ndarray, what: str) -> float | np.ndarray:
+        if isinstance(value, np.ndarray) and value.shape != (task.dim,):
+            raise ShapeError(f"task {task.name!r}: {what} expected a number or {task.dim} "
+                             f"numbers, got {value.size}")
+        return value
+
     def _set_kp(self, name: str, args: dict) -> Any:
         task = self._motion(name)
-        task.kp = _gain_value(args)
+        task.kp = self._sized(task, _gain_value(args), "stiffness")
         return np.asarray(task.kp).tolist()
 
     def _set_kd(self, name: str, args: dict) -> Any:
         task = self._motion(name)
-        task.kd = _gain_value(args)
+        task.kd = self._sized(task, _gain_value(args), "damping")
         return np.asarray(task.kd).tolist()
 
     def _set_weight(self, name: str, args: dict) -> Any:
         task = self._task(name)
-        value = _gain_value(args)
+        value = self._sized(task, _gain_value(args), "weight")
         duration = _num(args, "duration", 0.0, minimum=0.0)
         if hasattr(self.controller, "set_weight"):
             self.controller.set_weight(name, value, duration)
+        elif duration:  # the server ramps it, one step per cycle, on the control thread
+            start = task.weight.copy()
+            end = np.broadcast_to(np.asarray(value, dtype=float), start.shape).copy()
+
+            def apply(w: np.ndarray, task: Any = task) -> None:
+                task.weight = w
+
+            self._ramps.start(("weight", name), Ramp(start, end, duration, apply))
+            return end.tolist()
         else:
-            if duration:
-                raise InvalidValueError("this controller changes weights at once only "
-                                        "(duration 0)")
+            self._ramps.cancel(("weight", name))
             task.weight = value
         return task.weight.tolist()
 
@@ -883,6 +927,7 @@ class ControllerServer:
         if len(set(names)) != len(names):
             raise InvalidValueError(f"names: listed twice in {names}")
         for n in names:
+            self._ramps.cancel(("weight", n))
             self.controller.remove_task(n)
             self._streams.pop(n, None)
             self._applied.pop(n, None)

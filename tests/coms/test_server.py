@@ -1,0 +1,220 @@
+"""ControllerServer and the client API over real zenoh on loopback (one process).
+
+The server hosts iCub's standing task set on an IntegratedRobot, in real time at 500 Hz;
+the clients are real zenoh client sessions connected to it over TCP.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from ocra_coms import ControllerClient, RemoteError, ServerUnavailableError, wire
+
+from .helpers import endpoint, integrated_server, wait_until
+
+
+@pytest.fixture(scope="module")
+def served():
+    ep = endpoint()
+    srv = integrated_server(ep, state_rate=500.0, task_state_rate=50.0).start()
+    client = ControllerClient(connect=ep, timeout=10.0).connect()
+    yield srv, client, ep
+    client.close()
+    srv.close()
+
+
+def test_lists_tasks_with_their_forms(served):
+    _srv, client, _ = served
+    tasks = {t["name"]: t for t in client.list_tasks()}
+    assert set(tasks) >= {"l_sole", "r_sole", "com", "torso", "posture", "r_hand"}
+    assert tasks["r_hand"]["form"] == "position"
+    assert tasks["torso"]["form"] == "orientation"
+    assert tasks["posture"]["form"] == "posture"
+    assert tasks["posture"]["desired_fields"]["size"] == 32
+    assert tasks["l_sole"]["form"] == "none" and tasks["l_sole"]["is_contact"]
+    info = client.model_info()
+    assert info["floating_base"] and info["nq"] == 39 and len(info["joint_names"]) == 32
+    assert info["contacts"] == ["l_sole", "r_sole"]
+
+
+def test_gains_weights_levels_round_trip(served):
+    _, client, _ = served
+    hand = client.task("r_hand")
+    assert hand.set_stiffness(150.0) == 150.0
+    assert hand.get_stiffness() == 150.0
+    assert hand.set_damping([20.0, 20.0, 21.0]) == [20.0, 20.0, 21.0]
+    assert hand.set_weight([50.0, 60.0, 70.0]) == [50.0, 60.0, 70.0]
+    assert hand.get_weight() == [50.0, 60.0, 70.0]
+    out = hand.set_level(1)
+    assert out["level"] == 1 and "ignores levels" in out["note"]
+    hand.set_weight(100.0, duration=0.2)
+    assert wait_until(lambda: hand.get_weight() == [100.0] * 3, 5.0)
+    hand.set_level(0)
+    hand.set_stiffness(100.0)
+    hand.set_damping(20.0)
+
+
+def test_every_bad_request_gets_an_error_reply(served):
+    srv, client, _ = served
+    hand = client.task("r_hand")
+    bad = [
+        (lambda: client.task("r_hnad"), "UnknownTaskError", "r_hand"),
+        (lambda: client.request("sttaus"), "ProtocolError", "status"),
+        (lambda: hand.set_stiffness(-1.0), "InvalidValueError", ">= 0|\\[0"),
+        (lambda: hand.set_stiffness([1.0, 2.0]), "", ""),
+        (lambda: hand._r("set_weight"), "ProtocolError", "value"),
+        (lambda: hand._r("set_level", level=1.5), "ProtocolError", "integer"),
+        (lambda: hand.set_desired([0.1, 0.2]), "ShapeError", "3 numbers"),
+        (lambda: hand._r("set_desired", position=[0, 0, 0], orientation=[0, 0, 0, 1]),
+         "ProtocolError", "unknown fields"),
+        (lambda: client.task("l_sole").set_stiffness(1.0), "InvalidValueError", "stiffness"),
+        (lambda: client.task("l_sole").set_desired([0, 0, 0]), "InvalidValueError",
+         "no desired state"),
+        (lambda: hand.set_priority("com", 0.5), "InvalidValueError", "hybrid"),
+        (lambda: client.remove_tasks("com", "nope"), "UnknownTaskError", "nope"),
+        (lambda: client.request("add_tasks", xml="<taskset"), "TaskSetError", ""),
+    ]
+    for call, kind, words in bad:
+        with pytest.raises(RemoteError) as info:
+            call()
+        if kind:
+            assert info.value.error_type == kind, info.value
+        if words:
+            assert info.value.message and __import__("re").search(words, info.value.message)
+    assert "com" in client.task_names()  # remove_tasks was all or nothing
+    assert srv.stats.fallbacks == 0 and not srv.finished
+
+
+def test_a_pose_arrives_whole_or_not_at_all(served):
+    _, client, _ = served
+    torso = client.task("torso")
+    before = torso.get_desired()
+    with pytest.raises(RemoteError, match="unit quaternion"):
+        torso.set_desired([0.0, 0.0, 0.0, 3.0], velocity=[0.1, 0.0, 0.0])
+    with pytest.raises(RemoteError, match="velocity"):
+        torso.set_desired([0.0, 0.0, 0.0, 1.0], velocity=[0.1, 0.0])
+    np.testing.assert_allclose(torso.get_desired(), before)
+
+
+def test_a_bad_task_set_changes_nothing(served):
+    _, client, _ = served
+    before = client.list_tasks()
+    bad = """<taskset robot="icub">
+      <task name="new_one" type="cartesian"><segment>l_hand</segment></task>
+      <task name="broken" type="cartesian"><segment>no_such_frame</segment></task>
+    </taskset>"""
+    with pytest.raises(RemoteError) as info:
+        client.add_tasks(bad)
+    assert info.value.error_type == "TaskSetError"
+    assert any("no_such_frame" in p for p in info.value.details["problems"])
+    assert client.list_tasks() == before
+
+
+def test_add_and_remove_a_task_at_run_time(served):
+    srv, client, _ = served
+    xml = """<taskset robot="icub"><task name="head_pos" type="cartesian">
+      <segment>head</segment><params kp="10" weight="1"/></task></taskset>"""
+    assert client.add_tasks(xml) == ["head_pos"]
+    head = client.task("head_pos")
+    assert head.form == "position" and head.is_active()
+    assert head.deactivate() is False and head.activate() is True
+    assert client.remove_tasks("head_pos") == ["head_pos"]
+    assert "head_pos" not in client.task_names()
+    assert srv.stats.fallbacks == 0
+
+
+def test_stream_is_applied_within_one_cycle_and_tracked(served):
+    srv, client, _ = served
+    hand = client.task("r_hand")
+    p0 = hand.get_state()["current"]
+    hand.open_stream()
+    goal = p0 + np.array([0.03, 0.0, 0.03])
+    for _ in range(400):
+        seq = hand.stream(goal, np.zeros(3), np.zeros(3))
+        time.sleep(0.002)
+    assert wait_until(lambda: hand.get_state()["ref_seq"] == seq, 2.0)
+    st = hand.get_state()
+    np.testing.assert_allclose(st["desired"], goal)
+    assert srv.stats.ref_latency_max <= 1
+    # the published robot state shows the hand there
+    model = client.build_model()
+    frame = client.robot_state(newer_than=st["cycle"])
+    model.update(frame.q, frame.v)
+    assert np.linalg.norm(model.position("r_hand") - goal) < 0.01
+    ts = client.task_state("r_hand")
+    assert ts is not None and ts.form == "position"
+    hand.close_stream()
+
+
+def test_stream_errors_are_counted_not_fatal(served):
+    srv, client, _ = served
+    n0 = srv.stats.ref_errors
+    pub = client.session.declare_publisher(client.keys.task_ref("r_hand"))
+    # frames are applied latest-first: space them so that each one meets a cycle
+    for frame in (b"garbage", wire.encode_reference("orientation", [0, 0, 0, 1.0]),
+                  wire.encode_reference("position", [1e9, 0, 0])):
+        pub.put(frame)
+        time.sleep(0.05)
+    client.session.put(client.keys.task_ref("no_such_task"),
+                       wire.encode_reference("position", [0, 0, 0.0]))
+    assert wait_until(lambda: srv.stats.ref_errors >= n0 + 4, 3.0)
+    pub.undeclare()
+    assert "r_hand" in client.status()["last_ref_errors"]
+
+
+def test_lease_returns_the_task_to_its_current_state(served):
+    srv, client, _ = served
+    com = client.task("com")
+    c0 = com.get_state()["current"]
+    com.open_stream(ttl=0.1, on_lost="current")
+    far = c0 + np.array([0.0, 0.02, 0.0])
+    for _ in range(5):
+        com.stream(far)
+    assert wait_until(lambda: np.allclose(com.get_desired(), far), 2.0)
+    # the stream stops: after 0.1 s the desired CoM is where the CoM is
+    assert wait_until(lambda: not np.allclose(com.get_desired(), far), 3.0)
+    assert srv.stats.leases_expired >= 1
+    com.set_desired(c0)
+    com.close_stream()
+
+
+def test_two_clients_and_one_streamer_per_task(served):
+    _srv, client, ep = served
+    with ControllerClient(connect=ep, timeout=10.0) as other:
+        assert other.task_names() == client.task_names()
+        a = client.task("l_hand")
+        b = other.task("l_hand")
+        a.open_stream()
+        with pytest.raises(RemoteError, match="streamed by client"):
+            b.open_stream()
+        assert wait_until(lambda: other.client_id in client.status()["clients"], 3.0)
+    # the other client is gone: its liveliness token disappeared
+    assert wait_until(lambda: other.client_id not in client.status()["clients"], 5.0)
+    a.close_stream()
+
+
+def test_pause_and_start(served):
+    _srv, client, _ = served
+    assert client.pause() == "paused"
+    c = client.status()["cycle"]
+    time.sleep(0.1)
+    assert client.status()["cycle"] == c
+    assert client.start() == "running"
+    assert wait_until(lambda: client.status()["cycle"] > c, 2.0)
+
+
+def test_help_lists_every_request(served):
+    _, client, _ = served
+    h = client.help()
+    assert "add_tasks" in h["server_requests"] and "set_desired" in h["task_requests"]
+    assert h["protocol"] == wire.PROTOCOL_VERSION
+
+
+def test_no_server_is_one_clear_error():
+    t0 = time.monotonic()
+    with pytest.raises(ServerUnavailableError, match="no ocra server answered"):
+        ControllerClient(connect=endpoint(), timeout=1.0).connect()
+    assert time.monotonic() - t0 < 8.0
