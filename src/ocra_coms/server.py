@@ -67,6 +67,16 @@ SPIN = 2e-4  # [s] before a deadline, poll instead of sleeping (wake-up jitter)
 HIST_BINS = 100_000  # cycle-time histogram: 1 us bins up to 0.1 s
 ON_LOST = ("hold", "current", "deactivate")
 
+#: The arguments each request accepts (others are refused); ``set_desired`` is checked
+#: against the task's desired-state form instead.
+ARGS: dict[str, frozenset[str]] = {k: frozenset(v) for k, v in {
+    "hello": ("client",), "add_tasks": ("xml",), "remove_tasks": ("names",),
+    "set_stiffness": ("value",), "set_damping": ("value",),
+    "set_weight": ("value", "duration"), "set_level": ("level", "duration"),
+    "get_priority": ("over",), "set_priority": ("over", "alpha", "duration"),
+    "stream_open": ("client", "ttl", "on_lost"),
+}.items()}
+
 
 @dataclass
 class ServerStats:
@@ -647,6 +657,15 @@ class ControllerServer:
             return wire.error_reply(
                 "ProtocolError", f"unknown {'task ' if task else ''}request {op!r}{hint} "
                 f"(expected one of: {', '.join(sorted(table))})", rid=rid)
+        allowed = ARGS.get(op, frozenset())
+        if task is not None and op == "set_desired":
+            allowed = frozenset(args)  # checked against the task's form
+        unknown = set(args) - allowed
+        if unknown:
+            self.stats.request_errors += 1
+            return wire.error_reply(
+                "ProtocolError", f"{op}: unknown arguments {sorted(unknown)}; expected "
+                f"{sorted(allowed) if allowed else 'none'}", rid=rid)
         try:
             result = fn(task, args) if task is not None else fn(args)
             return wire.encode_reply(result, rid=rid)
