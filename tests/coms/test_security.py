@@ -1,0 +1,110 @@
+"""Security: loopback only by default; TLS with user/password authentication from a zenoh
+config file (certificates made here with openssl); a wrong password is refused."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import socket
+import subprocess
+
+import pytest
+
+from ocra_coms import ControllerClient, ServerUnavailableError
+
+from .helpers import free_port, server_process
+
+pytestmark = pytest.mark.slow
+
+
+def _non_loopback_ip() -> str | None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        try:
+            s.connect(("10.255.255.255", 1))  # no packet is sent: picks the outgoing address
+            ip = s.getsockname()[0]
+        except OSError:
+            return None
+    return None if ip.startswith("127.") else ip
+
+
+def test_default_server_is_not_reachable_from_another_address():
+    ip = _non_loopback_ip()
+    if ip is None:
+        pytest.skip("this machine has no non-loopback IPv4 address")
+    port = free_port()
+    with server_process("--no-realtime", ep=f"tcp/127.0.0.1:{port}") as (_proc, ep):
+        with ControllerClient(connect=ep, timeout=60.0) as ok:  # loopback works
+            assert ok.status()["state"] == "running"
+        with socket.socket() as s, pytest.raises(OSError):
+            s.settimeout(2.0)
+            s.connect((ip, port))  # nothing listens on the machine's network address
+        with pytest.raises(ServerUnavailableError):
+            ControllerClient(connect=f"tcp/{ip}:{port}", timeout=1.5).connect()
+
+
+def test_the_default_listen_endpoint_is_loopback_only():
+    from ocra_coms.session import DEFAULT_ENDPOINT, server_config
+
+    conf = json.loads(server_config().get_json("listen/endpoints"))
+    assert conf == [DEFAULT_ENDPOINT] and DEFAULT_ENDPOINT.startswith("tcp/127.0.0.1:")
+    assert server_config().get_json("scouting/multicast/enabled") == "false"
+
+
+def _openssl(*args: str, cwd) -> None:
+    subprocess.run(["openssl", *args], cwd=cwd, check=True, capture_output=True)
+
+
+@pytest.fixture()
+def certificates(tmp_path):
+    if shutil.which("openssl") is None:
+        pytest.skip("openssl is not installed")
+    _openssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", "ca.key", "-out",
+             "ca.pem", "-days", "2", "-subj", "/CN=ocra-test-ca", cwd=tmp_path)
+    _openssl("req", "-newkey", "rsa:2048", "-nodes", "-keyout", "server.key", "-out",
+             "server.csr", "-subj", "/CN=localhost", cwd=tmp_path)
+    (tmp_path / "ext.cnf").write_text("subjectAltName=DNS:localhost,IP:127.0.0.1\n")
+    _openssl("x509", "-req", "-in", "server.csr", "-CA", "ca.pem", "-CAkey", "ca.key",
+             "-CAcreateserial", "-out", "server.pem", "-days", "2", "-extfile", "ext.cnf",
+             cwd=tmp_path)
+    return tmp_path
+
+
+def _client_conf(d, port: int, password: str) -> str:
+    path = d / f"client-{password}.json5"
+    path.write_text(json.dumps({
+        "mode": "client",
+        "connect": {"endpoints": [f"tls/localhost:{port}"]},
+        "scouting": {"multicast": {"enabled": False}},
+        "transport": {"link": {"tls": {"root_ca_certificate": str(d / "ca.pem")}},
+                      "auth": {"usrpwd": {"user": "ocra", "password": password}}},
+    }))
+    return str(path)
+
+
+def test_tls_and_password_authentication(certificates):
+    d = certificates
+    port = free_port()
+    (d / "users.txt").write_text("ocra:s3cret\n")
+    server_conf = d / "server.json5"
+    server_conf.write_text(json.dumps({
+        "mode": "peer",
+        "listen": {"endpoints": [f"tls/localhost:{port}"]},
+        "scouting": {"multicast": {"enabled": False}},
+        "transport": {
+            "link": {"tls": {"listen_private_key": str(d / "server.key"),
+                             "listen_certificate": str(d / "server.pem")}},
+            "auth": {"usrpwd": {"user": "ocra", "password": "s3cret",
+                                "dictionary_file": str(d / "users.txt")}},
+        },
+    }))
+    with server_process("--no-realtime", "--zenoh-config", str(server_conf),
+                        ep=f"tls/localhost:{port}") as (proc, _):
+        with ControllerClient(zenoh_config=_client_conf(d, port, "s3cret"),
+                              timeout=60.0) as client:
+            assert "r_hand" in client.task_names()
+            assert client.ping() < 1.0
+        with pytest.raises(ServerUnavailableError):
+            ControllerClient(zenoh_config=_client_conf(d, port, "wrong"), timeout=2.0).connect()
+        with pytest.raises(ServerUnavailableError):  # plain TCP to the TLS port
+            ControllerClient(connect=f"tcp/127.0.0.1:{port}", timeout=2.0).connect()
+    assert proc.returncode == 0, proc.output
