@@ -138,6 +138,7 @@ class TrajectoryThread:
         self._thread: threading.Thread | None = None
         self.legs = 0
         self.frames = 0
+        self.start_point: np.ndarray | None = None  # the task's state when streaming began
         self.error: BaseException | None = None
         self._reached = threading.Event()
 
@@ -224,6 +225,7 @@ class TrajectoryThread:
     def _stream_loop(self) -> None:
         form = self.task.form
         start = np.asarray(self.task.get_state()["current"], dtype=float)
+        self.start_point = start
         origin = start
         points = list(self._waypoints)
         traj = self._make(start, points)
