@@ -47,6 +47,7 @@ __all__ = ["build_server", "find_taskset", "main", "summarize"]
 
 CONTROLLERS = {"wocra": WocraController, "hocra": HocraController, "hybrid": HybridController}
 SIMS = ("mujoco", "integrated")
+EXAMPLES = ("hand", "com_sway", "add_remove")
 
 
 def _taskset_dirs() -> list[Path]:
@@ -220,7 +221,43 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--status-every", type=float, default=1.0,
                    help="seconds between status lines (0: none)")
     p.add_argument("--quiet", action="store_true", help="no status line, summary only")
+    p.add_argument("--client", choices=EXAMPLES, default=None,
+                   help="also run an example client against this server (its output is "
+                   "prefixed 'client:'): hand, com_sway, add_remove")
     return p
+
+
+def _start_example(args: argparse.Namespace, ep: str) -> Any:
+    """Run ``python -m ocra_icub.examples.<client>`` against this server."""
+    import subprocess
+
+    env = dict(os.environ)
+    src = str(Path(__file__).resolve().parents[1])
+    env["PYTHONPATH"] = src + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    cmd = [sys.executable, "-m", f"ocra_icub.examples.{args.client}", "--connect", ep,
+           "--namespace", args.namespace, "--timeout", "60"]
+    if args.duration:
+        cmd += ["--duration", f"{max(0.5, args.duration - 0.5):g}"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+
+    def relay() -> None:
+        for line in proc.stdout:  # type: ignore[union-attr]
+            print(f"client: {line}", end="", flush=True)
+
+    threading.Thread(target=relay, daemon=True).start()
+    return proc
+
+
+def _stop_example(proc: Any) -> None:
+    try:
+        proc.wait(timeout=5.0)
+    except Exception:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=5.0)
+        except Exception:
+            proc.kill()
 
 
 def _load_config(path: str) -> dict[str, Any]:
@@ -298,7 +335,8 @@ def main(argv: list[str] | None = None) -> int:
           f"task set {Path(meta['taskset']).name}, {server.rate:g} Hz "
           f"{'real time' if server.realtime else 'as fast as possible'}; namespace "
           f"{args.namespace!r} on {', '.join(eps)}; Ctrl-C stops", flush=True)
-    tty = sys.stderr.isatty()
+    example = _start_example(args, eps[0]) if args.client else None
+    tty = sys.stderr.isatty() and example is None
     next_status = time.perf_counter() + args.status_every
     try:
         while not server.wait(0.1):
@@ -321,6 +359,8 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(sig, h)
         wall = time.perf_counter() - t0
         server.close()
+        if example is not None:
+            _stop_example(example)
         if tty and not args.quiet:
             print(file=sys.stderr)
     summary = summarize(server, meta, wall, q0, stopped_by[0])
