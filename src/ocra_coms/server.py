@@ -27,6 +27,7 @@ from __future__ import annotations
 import collections
 import contextlib
 import math
+import sys
 import threading
 import time
 import traceback
@@ -64,6 +65,9 @@ __all__ = ["ControllerServer", "ServerStats"]
 
 MAX_PENDING_REQUESTS = 256
 SPIN = 2e-4  # [s] before a deadline, poll instead of sleeping (wake-up jitter)
+#: answered on zenoh's thread at once: they read counters only, never the controller
+CALLBACK_OPS = frozenset({"ping", "help"})
+SWITCH_INTERVAL = 2e-4  # [s] Python's GIL switch interval while a server runs
 HIST_BINS = 100_000  # cycle-time histogram: 1 us bins up to 0.1 s
 ON_LOST = ("hold", "current", "deactivate")
 
@@ -230,6 +234,8 @@ class ControllerServer:
         self._zenoh_objects: list[Any] = []
         self._handlers = self._make_handlers()
         self._stop_requested_by: str | None = None
+        #: reply from the control thread itself (else through the reply thread)
+        self.direct_replies = True
 
     def _decimation(self, rate: float) -> int:
         if not rate or rate <= 0:
@@ -241,6 +247,9 @@ class ControllerServer:
         """Open zenoh (if needed), declare the keys and start the threads."""
         if self.session is None:
             self.session = open_session(self._session_conf)
+        # the GIL passes between the loop and zenoh's threads at this pace at most: the
+        # default 5 ms would let a request wait for several cycles
+        sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL))
         s = self.session
         k = self.keys
         self._zenoh_objects = [
@@ -316,8 +325,13 @@ class ControllerServer:
             self._send(query, wire.error_reply("ProtocolError", f"unreadable request: {exc}"))
             return
         self.stats.requests += 1
-        if op in ("ping", "help") and task is None:
-            self._send(query, self._answer(task, op, args, rid))  # read-only, no state
+        if op in CALLBACK_OPS and task is None:  # read-only, no controller state
+            payload = self._answer(task, op, args, rid)
+            try:
+                query.reply(query.key_expr, payload, encoding=zenoh.Encoding.APPLICATION_JSON)
+                query.drop()
+            except Exception:
+                self._send(query, payload)
             return
         if len(self._requests) >= MAX_PENDING_REQUESTS or self._finished.is_set():
             self.stats.request_errors += 1
@@ -643,7 +657,17 @@ class ControllerServer:
     def _serve_requests(self) -> None:
         while self._requests:
             p = self._requests.popleft()
-            self._send(p.query, self._answer(p.task, p.op, p.args, p.rid))
+            payload = self._answer(p.task, p.op, p.args, p.rid)
+            if self.direct_replies:  # one thread hop less; DROP: never blocks the loop
+                try:
+                    p.query.reply(p.query.key_expr, payload,
+                                  encoding=zenoh.Encoding.APPLICATION_JSON,
+                                  congestion_control=zenoh.CongestionControl.DROP)
+                    p.query.drop()
+                    continue
+                except Exception:
+                    pass
+            self._send(p.query, payload)
 
     def _answer(self, task: str | None, op: str, args: dict, rid: Any) -> bytes:
         table = self._handlers["task" if task is not None else "server"]
@@ -743,24 +767,25 @@ class ControllerServer:
         st = self.stats
         n = min(st.cycles, self._cycle_times.size)
         ct = self._cycle_times[:n] if n else np.zeros(1)
+        med, p95 = (float(x) for x in np.percentile(ct, (50, 95)))  # the last 4096 cycles
         with self._lock:
             alive = sorted(self._alive_clients)
         return {
             "state": self.run_state, "cycle": st.cycles, "time": self.robot.time,
             "rate": self.rate, "realtime": self.realtime, "overruns": st.overruns,
             "fallbacks": st.fallbacks,
-            "cycle_time_median": float(np.median(ct)), "cycle_time_p95":
-                float(np.percentile(ct, 95)), "cycle_time_max": float(ct.max()),
+            "cycle_time_median": med, "cycle_time_p95": p95, "cycle_time_max": float(ct.max()),
             "requests": st.requests, "request_errors": st.request_errors,
             "refs_received": st.refs_received, "refs_applied": st.refs_applied,
             "refs_superseded": st.refs_superseded, "ref_errors": st.ref_errors,
             "ref_latency_max_cycles": st.ref_latency_max,
             "last_ref_errors": dict(list(self._ref_errors.items())[-5:]),
+            "run_state": self.run_state,
             "leases_expired": st.leases_expired, "compute_errors": st.compute_errors,
             "publish_skipped": st.publish_skipped,
             "max_tau_ratio": st.max_tau_ratio, "clients": alive,
             "streams": {n: {"client": s.client, "ttl": s.ttl, "on_lost": s.on_lost,
-                            "lost": s.lost} for n, s in self._streams.items()},
+                            "lost": s.lost} for n, s in list(self._streams.items())},
             "controller": type(self.controller).__name__,
         }
 
