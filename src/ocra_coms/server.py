@@ -234,8 +234,9 @@ class ControllerServer:
         self._zenoh_objects: list[Any] = []
         self._handlers = self._make_handlers()
         self._stop_requested_by: str | None = None
-        #: reply from the control thread itself (else through the reply thread)
-        self.direct_replies = True
+        #: reply from the control thread itself, saving a thread hop (~0.2 ms); off by
+        #: default: a client that stops reading its replies could then stall the loop
+        self.direct_replies = False
 
     def _decimation(self, rate: float) -> int:
         if not rate or rate <= 0:
@@ -658,11 +659,10 @@ class ControllerServer:
         while self._requests:
             p = self._requests.popleft()
             payload = self._answer(p.task, p.op, p.args, p.rid)
-            if self.direct_replies:  # one thread hop less; DROP: never blocks the loop
+            if self.direct_replies:  # one thread hop less (a slow client could block it)
                 try:
                     p.query.reply(p.query.key_expr, payload,
-                                  encoding=zenoh.Encoding.APPLICATION_JSON,
-                                  congestion_control=zenoh.CongestionControl.DROP)
+                                  encoding=zenoh.Encoding.APPLICATION_JSON)
                     p.query.drop()
                     continue
                 except Exception:
