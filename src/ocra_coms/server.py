@@ -881,7 +881,7 @@ class ControllerServer:
         else:
             task.level = lv
             note = f"{type(self.controller).__name__} weighs tasks and ignores levels"
-        return {"level": task.level, "note": note}
+        return {"level": lv, "current": task.level, "note": note}  # current: mid-blend
 
     def _pair(self, name: str, args: dict) -> str:
         other = args.get("over")

@@ -79,16 +79,24 @@ def wait_until(pred, timeout: float, step: float = 0.02) -> bool:
 
 
 def integrated_server(ep: str, *, taskset: str = "icub_standing.xml", realtime: bool = True,
-                      rate: float = 500.0, **kw):
+                      rate: float = 500.0, controller: str = "wocra", **kw):
     """An in-process ``ControllerServer`` on iCub with :class:`IntegratedRobot`."""
     from ocra_coms import ControllerServer
-    from ocra_control import IntegratedRobot, WocraController, add_taskset
+    from ocra_control import (
+        HocraController,
+        HybridController,
+        IntegratedRobot,
+        WocraController,
+        add_taskset,
+    )
     from ocra_icub import load_model
 
     model = load_model()
     robot = IntegratedRobot(model, dt=1.0 / rate)
     q, v = robot.state()
     model.update(q, v)
-    ctrl = WocraController(model, solver="daqp", formulation="reduced", dt=1.0 / rate)
+    cls = {"wocra": WocraController, "hocra": HocraController,
+           "hybrid": HybridController}[controller]
+    ctrl = cls(model, solver="daqp", formulation="reduced", dt=1.0 / rate)
     add_taskset(ctrl, ROOT / "tasksets" / taskset)
     return ControllerServer(ctrl, robot, listen=ep, realtime=realtime, rate=rate, **kw)

@@ -218,3 +218,26 @@ def test_no_server_is_one_clear_error():
     with pytest.raises(ServerUnavailableError, match="no ocra server answered"):
         ControllerClient(connect=endpoint(), timeout=1.0).connect()
     assert time.monotonic() - t0 < 8.0
+
+
+def test_levels_and_priorities_on_the_hybrid_controller():
+    ep = endpoint()
+    srv = integrated_server(ep, taskset="icub_hierarchical.xml", controller="hybrid",
+                            rate=200.0).start()
+    try:
+        with ControllerClient(connect=ep, timeout=10.0) as client:
+            hand = client.task("r_hand")
+            lv = hand.get_level()
+            out = hand.set_level(lv + 1, duration=0.2)
+            assert out["level"] == lv + 1 and out["note"] == ""
+            assert wait_until(lambda: hand.get_level() == lv + 1, 5.0)
+            other = client.task("l_hand")
+            other.set_level(lv + 1)
+            alpha = hand.set_priority("l_hand", 0.5, duration=0.1)
+            assert 0.0 <= alpha <= 1.0
+            assert wait_until(lambda: abs(hand.get_priority("l_hand") - 0.5) < 1e-9, 5.0)
+            with pytest.raises(RemoteError, match="alpha"):
+                hand.set_priority("l_hand", float("inf"))
+            assert client.status()["fallbacks"] == 0
+    finally:
+        srv.close()
