@@ -241,3 +241,18 @@ def test_levels_and_priorities_on_the_hybrid_controller():
             assert client.status()["fallbacks"] == 0
     finally:
         srv.close()
+
+
+def test_a_client_that_goes_away_triggers_its_lease(served):
+    srv, client, ep = served
+    hand = client.task("l_hand")
+    hand.activate()
+    other = ControllerClient(connect=ep, timeout=10.0).connect()
+    mine = other.task("l_hand")
+    mine.open_stream(on_lost="deactivate")  # no ttl: only the liveliness token counts
+    mine.stream(hand.get_state()["current"])
+    n = srv.stats.leases_expired
+    other.close()  # its token disappears, as when a process dies
+    assert wait_until(lambda: not hand.is_active(), 5.0)
+    assert srv.stats.leases_expired == n + 1
+    hand.activate()
