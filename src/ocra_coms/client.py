@@ -279,20 +279,21 @@ class ControllerClient:
         """A :class:`TaskConnection` to task ``name`` (checked to exist)."""
         return TaskConnection(self, name)
 
-    def build_model(self) -> Any:
-        """A local ``RobotModel`` like the server's (iCub through ``ocra_icub`` if the
-        variant is known, else from the server's URDF path when it is readable here)."""
+    def build_model(self, loader: Any = None) -> Any:
+        """A local ``RobotModel`` like the server's, to compute kinematics from published
+        states: ``loader(model_info)`` if given (e.g. ``ocra_icub.load_model``'s variant),
+        else from the server's URDF path when this machine can read it."""
         info = self.model_info()
-        try:
-            from ocra_icub import load_model  # type: ignore[import-not-found]
+        if loader is not None:
+            return loader(info)
+        from ocra_control import RobotModel
+        from ocra_utils import ModelError
 
-            return load_model(info["variant"], floating_base=info["floating_base"])
-        except Exception:
-            from ocra_control import RobotModel
-
-            if info.get("urdf") and Path(info["urdf"]).is_file():
-                return RobotModel.from_urdf(info["urdf"], floating_base=info["floating_base"])
-            raise
+        urdf = info.get("urdf")
+        if not urdf or not Path(urdf).is_file():
+            raise ModelError(f"the server's URDF {urdf!r} is not readable here; pass "
+                             "build_model(loader=...) (e.g. load the robot's own package)")
+        return RobotModel.from_urdf(urdf, floating_base=info["floating_base"])
 
     # ------------------------------------------------------------------ published state
     def robot_state(self, timeout: float = 1.0, *, newer_than: int | None = None

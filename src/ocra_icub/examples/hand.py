@@ -15,6 +15,7 @@ import numpy as np
 
 from ocra_coms import ClientManager, TrajectoryThread
 
+from ..model import load_model
 from ._common import client_options, parser
 
 OFFSET = np.array([0.05, 0.0, 0.05])
@@ -30,7 +31,8 @@ class HandClient:
 
     def initialize(self, client) -> None:
         self.hand = client.task(self.task_name)
-        self.model = client.build_model()
+        self.model = client.build_model(loader=lambda info: load_model(
+            info["variant"], floating_base=info["floating_base"]))
         self.frame = self.hand.info["frame"]
         self.start = self.hand.get_state()["current"]
         self.goal = self.start + self.offset
