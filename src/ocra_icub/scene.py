@@ -10,12 +10,17 @@
   would see it as an unmodelled torque; give non-zero values to study that mismatch);
 * collisions: only one box per sole against the floor (the URDF's mesh collisions cost
   about 0.25 ms per step and are dropped). The box's bottom face is the plane of the
-  corrected sole frame (``z = 0``, see :data:`~ocra_icub.model.SOLE_OFFSET`) and its
+  corrected sole frame (``z = 0``, moved by ``model.sole_offsets``, see
+  :data:`~ocra_icub.model.SOLE_OFFSET`) and its
   footprint is the controller's four corners, so MuJoCo's box-plane contacts sit at the
   corners. The box has zero mass and density: the sole bodies are massless in the URDF
   and in Pinocchio, and must stay so;
 * the visual meshes (for rendering) unless ``visual=False``, a floor, a light;
-* timestep ``dt``, the ``implicitfast`` integrator, pyramidal friction cones.
+* no bodies that are only frames (massless, no geometry: skin patches, IMU and F/T sensor
+  frames): Pinocchio keeps them as frames, MuJoCo would integrate them for nothing;
+* timestep ``dt``, MuJoCo's semi-implicit Euler integrator (joint damping integrated
+  implicitly; ``implicitfast`` costs 40 % more per step here and changes nothing without
+  damping), pyramidal friction cones.
 """
 
 from __future__ import annotations
@@ -25,11 +30,12 @@ import re
 
 import mujoco
 import numpy as np
+import pinocchio as pin
 
 from ocra_control import RobotModel
 from ocra_utils import InvalidValueError, ModelError
 
-from .model import SOLE_FRAMES, SOLE_OFFSET
+from .model import SOLE_FRAMES
 
 __all__ = [
     "ARMATURE",
@@ -69,6 +75,23 @@ def _urdf_text(path: str) -> str:
     return text
 
 
+def _prune_frames(spec: mujoco.MjSpec, keep: set[str]) -> None:
+    """Delete the bodies that are only frames: no mass, no joint, no geom, no child body.
+
+    The URDF has 172 of them (skin patches, IMUs, F/T sensor frames...); MuJoCo would
+    compute their kinematics every step for nothing (about a third of ``mj_step1``).
+    """
+    removed = True
+    while removed:
+        removed = False
+        for body in list(spec.bodies):
+            if (body.name not in keep and body.mass == 0.0 and body.first_body() is None
+                    and body.first_geom() is None and body.first_joint() is None
+                    and body.first_site() is None and body.parent is not None):
+                spec.delete(body)
+                removed = True
+
+
 def build_scene(
     model: RobotModel,
     *,
@@ -106,7 +129,7 @@ def build_scene(
     spec = mujoco.MjSpec.from_string(_urdf_text(path))
     spec.modelname = model.name
     spec.option.timestep = dt
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER  # joint damping implicit
     spec.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
 
     for geom in list(spec.geoms):  # no URDF collisions; visuals only if asked for
@@ -115,6 +138,7 @@ def build_scene(
     if not visual:
         for mesh in list(spec.meshes):
             spec.delete(mesh)
+    _prune_frames(spec, keep=set(SOLE_FRAMES))
     for joint in spec.joints:
         joint.damping = (joint_damping, 0.0, 0.0)  # MuJoCo 4: [linear, polynomial terms]
         joint.armature = armature
@@ -132,7 +156,8 @@ def build_scene(
         # the frame onto the contact plane, as load_model() does for Pinocchio
         rot = np.zeros(9)
         mujoco.mju_quat2Mat(rot, body.quat)
-        body.pos = body.pos + rot.reshape(3, 3) @ np.array((0.0, 0.0, -SOLE_OFFSET))
+        offset = getattr(model, "sole_offsets", {}).get(sole, 0.0)
+        body.pos = body.pos + rot.reshape(3, 3) @ np.array((0.0, 0.0, -offset))
         corners = model.contact_surfaces[sole].corners
         lo, hi = corners.min(axis=0), corners.max(axis=0)
         half = 0.5 * (hi - lo)
@@ -151,13 +176,24 @@ def build_scene(
                      rgb1=(0.82, 0.84, 0.86), rgb2=(0.70, 0.72, 0.75))
     spec.add_material(name="floor", texrepeat=(8, 8),
                       textures=["", "grid"] + [""] * 8)
+    floor_z = 0.0
+    if not model.floating_base:  # a visual floor under the welded robot's soles, no contact
+        data = model.model.createData()
+        pin.framesForwardKinematics(model.model, data, model.home)
+        floor_z = min(float(data.oMf[model.frame_id(s)].translation[2]) for s in SOLE_FRAMES)
     spec.worldbody.add_geom(
         name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=(0.0, 0.0, 0.05),
+        pos=(0.0, 0.0, floor_z),
         contype=0, conaffinity=1 if model.floating_base else 0, material="floor",
         friction=(friction, 0.005, 0.0001), solref=solref,
     )
-    spec.worldbody.add_light(pos=(0.0, -1.0, 3.0), dir=(0.0, 0.3, -1.0),
-                             diffuse=(0.8, 0.8, 0.8), castshadow=True)
+    spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+                     builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT, width=256, height=256,
+                     rgb1=(0.92, 0.94, 0.97), rgb2=(0.55, 0.62, 0.72))
+    spec.worldbody.add_light(pos=(1.0, -1.0, 3.0), dir=(-0.3, 0.3, -1.0),
+                             diffuse=(0.7, 0.7, 0.7), castshadow=True)
+    spec.visual.headlight.ambient = (0.35, 0.35, 0.35)
+    spec.visual.headlight.diffuse = (0.4, 0.4, 0.4)
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
 

@@ -66,7 +66,8 @@ class ICubSim:
         visual: load the visual meshes (needed by :meth:`render` and the viewer).
         joint_damping, armature, friction, solref: see :func:`~ocra_icub.scene.build_scene`.
         q0: the start configuration (Pinocchio's ``q``); default ``model.home``. A floating
-            base is then lowered to the settled depth (see the module docstring).
+            base whose soles are on the floor (within 2 mm) is then lowered to the settled
+            depth (see the module docstring); one in the air starts as given.
 
     Attributes:
         model: the robot model (same URDF, same corrected soles).
@@ -92,6 +93,9 @@ class ICubSim:
     ) -> None:
         self.model = load_model(variant, floating_base=not fixed_base) if model is None else model
         self.dt = float(dt)
+        self._q0 = (self.model.home if q0 is None else np.asarray(q0, dtype=float)).copy()
+        if self._q0.shape != (self.model.nq,) or not np.all(np.isfinite(self._q0)):
+            raise ShapeError(f"q0: expected {self.model.nq} finite values, got {self._q0!r}")
         self.mjmodel = build_scene(self.model, dt=self.dt, visual=visual,
                                    joint_damping=joint_damping, armature=armature,
                                    friction=friction, solref=solref)
@@ -100,15 +104,11 @@ class ICubSim:
         m = self.mjmodel
         self._root_body = 1
         self._body_ids = {m.body(i).name: i for i in range(m.nbody)}
-        self._sole_geoms = {
-            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{s}_box"): s for s in SOLE_FRAMES
-        }
-        self._sole_bodies = {s: self._body_ids[s] for s in SOLE_FRAMES}
-        self._q0 = (self.model.home if q0 is None else np.asarray(q0, dtype=float)).copy()
-        if self._q0.shape != (self.model.nq,):
-            raise ShapeError(f"q0: expected shape ({self.model.nq},), got {self._q0.shape}")
+        self._sole_ids = np.array([self._body_ids[s] for s in SOLE_FRAMES])
+        self._sole_roots = m.body_rootid[self._sole_ids]
+        self._tau_shape = (self.model.na,)
+        self._actuators = self.state_map.actuators  # ctrl[actuators] = tau (see StateMap)
         self._pushes: list[tuple[int, np.ndarray, float, float]] = []
-        self._force6 = np.zeros(6)
         self._renderer: mujoco.Renderer | None = None
         self._viewer = None
         self.settle_depth = 0.0
@@ -123,22 +123,19 @@ class ICubSim:
 
     def reset(self) -> None:
         """Back to the start state (settled on the floor, at rest), clock at 0, no pushes."""
-        mujoco.mj_resetData(self.mjmodel, self.data)
-        self.state_map.to_mujoco(self._q0, np.zeros(self.model.nv),
-                                 self.data.qpos, self.data.qvel)
+        m, d = self.mjmodel, self.data
+        mujoco.mj_resetData(m, d)
+        self.state_map.to_mujoco(self._q0, np.zeros(self.model.nv), d.qpos, d.qvel)
         self._pushes.clear()
-        self.data.xfrc_applied[:] = 0.0
-        d = self.data
         if self.model.floating_base:
             self.settle_depth = self._settle()
         d.qacc[:] = 0.0
-        mujoco.mj_inverse(self.mjmodel, d)  # the torques that hold the start state at rest
-        lo, hi = self.mjmodel.actuator_ctrlrange.T
-        limited = self.mjmodel.actuator_ctrllimited.astype(bool)
-        hold = d.qfrc_inverse[self.state_map.joint_dofs].copy()
-        self.state_map.torques_to_ctrl(hold, d.ctrl)
-        d.ctrl[limited] = np.clip(d.ctrl[limited], lo[limited], hi[limited])
-        mujoco.mj_forward(self.mjmodel, d)
+        mujoco.mj_inverse(m, d)  # the torques that hold the start state at rest
+        self.state_map.torques_to_ctrl(d.qfrc_inverse[self.state_map.joint_dofs], d.ctrl)
+        limited = m.actuator_ctrllimited.astype(bool)
+        lo, hi = m.actuator_ctrlrange[limited].T
+        d.ctrl[limited] = np.clip(d.ctrl[limited], lo, hi)
+        mujoco.mj_forward(m, d)
         d.time = 0.0
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -152,14 +149,15 @@ class ICubSim:
         torque raises :class:`~ocra_utils.InvalidValueError` before anything moves.
         """
         tau = np.asarray(tau, dtype=float)
-        if tau.shape != (self.model.na,):
-            raise ShapeError(f"tau: expected shape ({self.model.na},), got {tau.shape}")
-        if not np.all(np.isfinite(tau)):
+        if tau.shape != self._tau_shape:
+            raise ShapeError(f"tau: expected shape {self._tau_shape}, got {tau.shape}")
+        if not math.isfinite(tau.sum()):  # any NaN or inf makes the sum non-finite
             raise InvalidValueError(f"tau: expected finite torques [Nm], got {tau}")
         m, d = self.mjmodel, self.data
         mujoco.mj_step1(m, d)
-        self.state_map.torques_to_ctrl(tau, d.ctrl)
-        self._apply_pushes()
+        d.ctrl[self._actuators] = tau
+        if self._pushes:
+            self._apply_pushes()
         mujoco.mj_step2(m, d)
 
     # ------------------------------------------------------------------ measurements
@@ -173,27 +171,33 @@ class ICubSim:
         controller's contact forces (the force the environment applies on the robot). A
         sole off the floor gets zeros. Before the first step: the forces that hold the start
         state at rest (with the torques ``mj_inverse`` gives for it).
+
+        From MuJoCo's ``cfrc_ext`` of the (massless) sole bodies, which carry only the sole
+        boxes' contacts (and a :meth:`push` on a sole body, if one is given).
         """
         m, d = self.mjmodel, self.data
-        out = {s: np.zeros(6) for s in SOLE_FRAMES}
-        f6 = self._force6
-        for i in range(d.ncon):
-            con = d.contact[i]
-            g1, g2 = int(con.geom1), int(con.geom2)
-            if g1 in self._sole_geoms:
-                sole, sign = self._sole_geoms[g1], -1.0  # the force on geom2 is MuJoCo's
-            elif g2 in self._sole_geoms:
-                sole, sign = self._sole_geoms[g2], 1.0
-            else:
-                continue
-            mujoco.mj_contactForce(m, d, i, f6)
-            frame = con.frame.reshape(3, 3)  # rows: normal (geom1 -> geom2), tangents
-            force = sign * (frame.T @ f6[:3])
-            torque = sign * (frame.T @ f6[3:])
-            arm = con.pos - d.xpos[self._sole_bodies[sole]]
-            w = out[sole]
-            w[:3] += force
-            w[3:] += torque + np.cross(arm, force)
+        mujoco.mj_rnePostConstraint(m, d)
+        ids = self._sole_ids
+        ext = d.cfrc_ext[ids]  # [moment about subtree_com[root]; force], world axes
+        f, r = ext[:, 3:], d.subtree_com[self._sole_roots] - d.xpos[ids]
+        w = np.empty((len(ids), 6))
+        w[:, :3] = f
+        w[:, 3] = ext[:, 0] + r[:, 1] * f[:, 2] - r[:, 2] * f[:, 1]
+        w[:, 4] = ext[:, 1] + r[:, 2] * f[:, 0] - r[:, 0] * f[:, 2]
+        w[:, 5] = ext[:, 2] + r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]
+        return dict(zip(SOLE_FRAMES, w, strict=True))
+
+    def telemetry(self) -> dict[str, np.ndarray]:
+        """What MuJoCo measures, as Recorder channels (new arrays; see ``ocra-plot``)::
+
+            recorder.record(t=sim.time, **sim.telemetry(), tau=result.tau, ...)
+
+        ``com`` (3,) [m] and ``base`` (3,) [m] in the world frame, ``force/<sole>`` (6,) the
+        sole wrenches of :meth:`contact_wrenches` [N, Nm].
+        """
+        out = {"com": self.com(), "base": self.data.xpos[self._root_body].copy()}
+        for sole, w in self.contact_wrenches().items():
+            out[f"force/{sole}"] = w
         return out
 
     def com(self) -> np.ndarray:
@@ -224,8 +228,6 @@ class ICubSim:
 
     def _apply_pushes(self) -> None:
         xfrc = self.data.xfrc_applied
-        if not self._pushes:
-            return
         xfrc[:] = 0.0
         now = self.time + 0.5 * self.dt  # the step [now, now + dt) is inside the push
         self._pushes = [p for p in self._pushes if now < p[3]]
@@ -266,10 +268,11 @@ class ICubSim:
             return d.qfrc_inverse[dofs].copy()
 
         x = np.zeros(3)
-        depth = 0.0  # first the height alone (robust), by bisection on the vertical force
-        lo, hi = 0.0, 1e-3
-        while residual(np.array((-hi, 0.0, 0.0)))[0] > 0.0 and hi < 0.05:
-            lo, hi = hi, 2.0 * hi
+        lo, hi = 0.0, 2e-3  # first the height alone (robust), by bisection on the force
+        if residual(np.array((-hi, 0.0, 0.0)))[0] > 0.0:  # not standing on the floor: as is
+            residual(x)
+            return 0.0
+        depth = 0.0
         for _ in range(30):
             depth = 0.5 * (lo + hi)
             lo, hi = (depth, hi) if residual(np.array((-depth, 0, 0)))[0] > 0.0 else (lo, depth)
@@ -293,9 +296,9 @@ class ICubSim:
         *,
         width: int = 640,
         height: int = 480,
-        distance: float = 2.0,
-        azimuth: float = 150.0,
-        elevation: float = -12.0,
+        distance: float = 1.7,
+        azimuth: float = 210.0,
+        elevation: float = -10.0,
         lookat: npt.ArrayLike | None = None,
     ) -> np.ndarray:
         """Render the current state offscreen; returns ``(height, width, 3)`` ``uint8`` RGB.

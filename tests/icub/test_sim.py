@@ -123,3 +123,45 @@ def test_given_model_is_simulated_as_is():
         assert s.model is model
         i = s.state_map.actuators[model.joint_index("r_elbow")]
         assert s.mjmodel.actuator_ctrlrange[i, 1] == 7.0
+
+
+def test_telemetry_channels_record(sim):
+    from ocra_utils import Recorder
+
+    sim.reset()
+    rec = Recorder()
+    hold = sim.state_map.ctrl_to_torques(sim.data.ctrl).copy()
+    for _ in range(3):
+        sim.step(hold)
+        rec.record(t=sim.time, **sim.telemetry())
+    data = rec.as_dict()
+    assert data["force/l_sole"].shape == (3, 6) and data["com"].shape == (3, 3)
+    np.testing.assert_allclose(data["com"][-1], sim.com())
+
+
+def test_a_start_in_the_air_is_kept_as_given():
+    model = load_model()
+    q0 = model.home.copy()
+    q0[2] += 0.05
+    with ICubSim(model, visual=False, q0=q0) as s:
+        assert s.settle_depth == 0.0 and s.data.ncon == 0
+        np.testing.assert_allclose(s.state()[0], q0, atol=1e-15)
+        s.step(np.zeros(model.na))
+        assert s.state()[1][2] < 0  # falling (base z velocity, base axes: yawed by pi)
+    with pytest.raises(ShapeError, match="finite"):
+        ICubSim(model, visual=False, q0=np.full(model.nq, np.nan))
+
+
+def test_the_simulation_page_example_runs(capsys):
+    """docs/simulation.md's first example: 1 s of standing, the left sole's wrench."""
+    import re
+    from pathlib import Path
+
+    page = Path(__file__).resolve().parents[2] / "docs" / "simulation.md"
+    code = re.findall(r"```python\n(.*?)```", page.read_text(), flags=re.S)[0]
+    code = code.replace("ICubSim()", "ICubSim(visual=False)")
+    namespace: dict[str, object] = {}
+    exec(compile(code, "simulation.md", "exec"), namespace)
+    wrench = np.array(capsys.readouterr().out.strip("[] \n").split(), dtype=float)
+    weight = namespace["sim"].mjmodel.body_mass.sum() * G
+    assert wrench.shape == (6,) and 0.3 * weight < wrench[2] < 0.7 * weight
