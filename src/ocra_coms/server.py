@@ -641,15 +641,19 @@ class ControllerServer:
         self._pub_wake.set()
 
     def _record(self, q: np.ndarray, result: Any, ratio: float, compute: float) -> None:
-        row: dict[str, Any] = {"t": self.robot.time, "tau": result.tau, "tau_ratio": ratio,
+        row: dict[str, Any] = {"t": self.robot.time, "tau": result.tau,
+                               "tau_ratio": np.abs(result.tau) / self.model.tau_max,
                                "cycle_time": compute, "ok": float(result.ok)}
         for p in ("model", "tasks", "assembly", "solve", "total"):
             if p in result.timings:
                 row[f"time/{p}"] = result.timings[p]
         for name, e in self.controller.task_errors().items():
             row[f"error/{name}"] = e
+        measured = self.robot.contact_wrenches() if self._has_wrenches else {}
         for name, f in result.contact_forces.items():
-            row[f"force/{name}"] = np.asarray(f).sum(axis=0)
+            qp = np.asarray(f).reshape(-1, 3).sum(axis=0)
+            row[f"qp_force/{name}"] = qp
+            row[f"force/{name}"] = measured.get(name, qp)
         if self.model.floating_base:
             row["base"] = q[:3]
         self.recorder.record(**row)

@@ -46,9 +46,11 @@ def test_bounded_run_prints_and_writes_the_summary_and_log(tmp_path):
     assert s["base_drift_m"] < 0.01 and set(s["task_errors"]) >= {"com", "r_hand"}
     data = Recorder.load(log)
     assert data["t"].shape == (1000,) and data["tau"].shape == (1000, 32)
-    for ch in ("tau_ratio", "cycle_time", "error/com", "force/l_sole", "time/solve"):
+    for ch in ("tau_ratio", "cycle_time", "error/com", "force/l_sole", "qp_force/l_sole",
+               "time/solve"):
         assert ch in data, ch
-    assert np.all(data["tau_ratio"] <= 1.0 + 1e-9)
+    assert data["tau_ratio"].shape == (1000, 32) and np.all(data["tau_ratio"] <= 1.0 + 1e-9)
+    assert data["force/l_sole"].shape == (1000, 6)  # measured by MuJoCo: [f; tau]
 
 
 @pytest.mark.slow
