@@ -110,7 +110,8 @@ def build_server(args: argparse.Namespace) -> tuple[ControllerServer, dict[str, 
         recorder = Recorder(capacity=min(int(args.duration * args.rate) + 1, 10**6)
                             if args.duration else 10_000,
                             meta={"robot": model.name, "sim": sim, "controller": args.controller,
-                                  "taskset": str(path), "dt": dt})
+                                  "taskset": str(path), "dt": dt,
+                                  "joints": list(model.joint_names)})
     info = {"variant": model.name, "sim": sim, "taskset": str(path)}
     server = ControllerServer(
         ctrl, robot, namespace=args.namespace, listen=args.listen,
