@@ -67,7 +67,8 @@ MAX_PENDING_REQUESTS = 256
 SPIN = 2e-4  # [s] before a deadline, poll instead of sleeping (wake-up jitter)
 #: answered on zenoh's thread at once: they read counters only, never the controller
 CALLBACK_OPS = frozenset({"ping", "help"})
-SWITCH_INTERVAL = 2e-4  # [s] Python's GIL switch interval while a server runs
+SWITCH_INTERVAL = 2e-4  # [s] GIL switch interval while a server runs (default 5 ms)
+REQUEST_MARGIN = 1.5e-4  # [s] no new request is started this close to a deadline
 HIST_BINS = 100_000  # cycle-time histogram: 1 us bins up to 0.1 s
 ON_LOST = ("hold", "current", "deactivate")
 
@@ -455,8 +456,9 @@ class ControllerServer:
         deadline = time.perf_counter()
         while not self._quit.is_set():
             if self.realtime:
+                served = 0
                 while True:
-                    self._serve_requests()
+                    served += self._serve_requests(deadline - REQUEST_MARGIN, served == 0)
                     now = time.perf_counter()
                     if now >= deadline or self._quit.is_set():
                         break
@@ -659,8 +661,15 @@ class ControllerServer:
         self.recorder.record(**row)
 
     # ------------------------------------------------------------------ requests
-    def _serve_requests(self) -> None:
+    def _serve_requests(self, until: float | None = None, one: bool = True) -> int:
+        """Execute queued requests; with ``until`` (a ``perf_counter`` time) stop once it
+        has passed, so that a flood of requests never delays the next cycle (the rest
+        wait for the next gap between cycles; with ``one``, at least one is served)."""
+        n = 0
         while self._requests:
+            if until is not None and (n or not one) and time.perf_counter() > until:
+                return n
+            n += 1
             p = self._requests.popleft()
             payload = self._answer(p.task, p.op, p.args, p.rid)
             if self.direct_replies:  # one thread hop less (a slow client could block it)
@@ -672,6 +681,7 @@ class ControllerServer:
                 except Exception:
                     pass
             self._send(p.query, payload)
+        return n
 
     def _answer(self, task: str | None, op: str, args: dict, rid: Any) -> bytes:
         table = self._handlers["task" if task is not None else "server"]

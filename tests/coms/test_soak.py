@@ -66,7 +66,8 @@ def test_soak(tmp_path):
           f"{rss[-1][1]:.1f} MB, drift {1e3 * s['base_drift_m']:.2f} mm, "
           f"refs {s['refs_applied']}")
     assert s["stopped_by"] == "duration" and not s["fell"] and s["fallbacks"] == 0
-    assert s["base_drift_m"] < 0.02 and abs(s["base_height_change_m"]) < 0.02
+    # the base is sampled once at the end, mid-sway: the CoM sway (1.5 cm) moves it too
+    assert s["base_drift_m"] < 0.04 and abs(s["base_height_change_m"]) < 0.02
     assert s["refs_applied"] > 0.5 * SECONDS * 100
     assert s["overruns_per_10k"] <= BUDGET_PER_10K
     # memory: after the first quarter (imports, JIT, buffers) RSS stays flat
