@@ -29,7 +29,9 @@ def test_tutorial_runs(capsys):
 
 def test_readme_examples_run_from_any_directory(tmp_path, monkeypatch, capsys):
     readme = DOCS.parent / "README.md"
-    first, tasksets = _python_blocks(readme)[:2]
+    blocks = _python_blocks(readme)
+    first = blocks[0]  # "In 20 lines"
+    (tasksets,) = [b for b in blocks if "add_taskset" in b]
     assert len([line for line in first.splitlines() if line.strip()]) <= 20
     monkeypatch.chdir(tmp_path)  # not the repository root
     namespace: dict[str, object] = {}
