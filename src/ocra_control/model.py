@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -168,7 +169,7 @@ class RobotModel:
         self.tau_max = clean(model.effortLimit[self._v_idx])
         self.tau_max.flags.writeable = False
         self._has_tau_limits = bool(np.isfinite(self.tau_max).any())
-        self._tau_bounds: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._tau_bounds: tuple[np.ndarray, np.ndarray] | None = None
         self.v_max = clean(model.velocityLimit[self._v_idx])
         self.q_min = np.full(self.na, -np.inf)
         self.q_max = np.full(self.na, np.inf)
@@ -296,19 +297,25 @@ class RobotModel:
         self._has_tau_limits = bool(np.isfinite(self.tau_max).any())
         self._tau_bounds = None
 
-    def torque_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(-tau_max, tau_max, tau_max + 1e-6 max(1, tau_max))``, cached (read-only).
-
-        The last array is the largest ``|tau|`` a controller accepts from a QP before it
-        clips (see ``WholeBodyController``).
-        """
+    def torque_range(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(-tau_max, tau_max)`` [Nm], cached (read-only arrays)."""
         if self._tau_bounds is None:
             lower = -self.tau_max
-            accept = self.tau_max + 1e-6 * np.maximum(1.0, self.tau_max)
-            for arr in (lower, accept):
-                arr.flags.writeable = False
-            self._tau_bounds = (lower, self.tau_max, accept)
+            lower.flags.writeable = False
+            self._tau_bounds = (lower, self.tau_max)
         return self._tau_bounds
+
+    def torque_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Deprecated: :meth:`torque_range` gives ``(-tau_max, tau_max)``.
+
+        The third array (``tau_max + 1e-6 max(1, tau_max)``) was the acceptance margin of an
+        older controller; acceptance is the controller's ``hard_tolerance`` now.
+        """
+        warnings.warn("RobotModel.torque_bounds() is deprecated: use torque_range() "
+                      "(the acceptance margin is the controller's hard_tolerance)",
+                      DeprecationWarning, stacklevel=2)
+        lower, upper = self.torque_range()
+        return lower, upper, upper + 1e-6 * np.maximum(1.0, upper)
 
     def set_velocity_limit(self, joint: str, v_max: float) -> None:
         """Symmetric velocity limit ``|v| <= v_max`` for one joint."""

@@ -1,7 +1,11 @@
 """Joint torque, position and velocity limits, stated on the QP unknowns.
 
 All three are on by default (OCRA declared them but never switched them on) and can be turned
-off per controller (``WocraController(..., joint_limits=False)``).
+off per controller (``WocraController(..., joint_limits=False)``, or
+``controller.joint_limits.enabled = False`` at run time). Each is a
+:class:`~ocra_control.constraints.BoundConstraint` (see :mod:`ocra_control.constraints.base`),
+in every controller's :attr:`~ocra_control.WholeBodyController.constraints` beside the
+user's own.
 
 Torque limits (bounds on ``tau``)::
 
@@ -33,35 +37,9 @@ from numba import njit
 
 from ocra_utils import InvalidValueError
 
+from .base import BoundConstraint, Bounds, ConstraintContext
+
 __all__ = ["JointLimits", "JointVelocityLimits", "TorqueLimits", "clip_torques"]
-
-
-class _Switch:
-    """A limit that can be switched on and off; its fields are checked when set."""
-
-    def __init__(self, enabled: bool = True) -> None:
-        self.enabled = enabled
-
-    @property
-    def enabled(self) -> bool:
-        """Whether the limit is a constraint of the QPs."""
-        return self._enabled
-
-    @enabled.setter
-    def enabled(self, value: bool) -> None:
-        if not isinstance(value, (bool, np.bool_)):
-            raise InvalidValueError(f"{type(self).__name__}.enabled: expected True or False, "
-                                    f"got {value!r}")
-        self._enabled = bool(value)
-
-    def __repr__(self) -> str:
-        fields = ", ".join(f"{k.lstrip('_')}={v!r}" for k, v in vars(self).items())
-        return f"{type(self).__name__}({fields})"
-
-    def __eq__(self, other: object) -> bool:
-        return type(other) is type(self) and vars(other) == vars(self)
-
-    __hash__ = None  # type: ignore[assignment]  # mutable
 
 
 def _horizon(value: object, what: str) -> float:
@@ -71,12 +49,20 @@ def _horizon(value: object, what: str) -> float:
     return float(value)
 
 
-class TorqueLimits(_Switch):
+class TorqueLimits(BoundConstraint):
     """``|tau| <= tau_max`` with the model's limits (joints with ``inf`` are unbounded)."""
 
-    def bounds(self, tau_max: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Lower and upper torque bounds [Nm]."""
-        return -tau_max, tau_max
+    block = "tau"
+
+    def __init__(self, enabled: bool = True, name: str = "torque_limits") -> None:
+        super().__init__(name, enabled)
+
+    def bounds(self, context: ConstraintContext) -> Bounds | None:
+        """``(-tau_max, tau_max)`` [Nm], or ``None`` when no joint has a finite limit."""
+        model = context.model
+        if not model.has_torque_limits:
+            return None
+        return model.torque_range()
 
 
 @njit(cache=True)
@@ -104,29 +90,59 @@ def clip_torques(tau: np.ndarray, tau_max: np.ndarray, accept: np.ndarray,
     return -math.inf
 
 
-class JointLimits(_Switch):
-    """Position limits through an acceleration bound over ``horizon`` seconds."""
+class _AccelerationBound(BoundConstraint):
+    """A bound on the actuated rows of ``dv``, evaluated by :func:`_acceleration_bounds`."""
 
-    def __init__(self, enabled: bool = True, horizon: float = 0.1) -> None:
-        super().__init__(enabled)
+    block = "dv"
+    _lower = np.zeros(0)
+    _upper = np.zeros(0)
+
+    def bind(self, context: ConstraintContext) -> None:
+        na = context.model.na
+        if self._lower.shape != (na,):
+            self._lower = np.zeros(na)
+            self._upper = np.zeros(na)
+
+    def _evaluate(self, context: ConstraintContext, position: bool, velocity: bool,
+                  h: float, hv: float | None) -> Bounds:
+        model = context.model
+        if self._lower.shape != (model.na,):
+            self.bind(context)
+        hv = context.dt if hv is None else hv
+        if not (math.isfinite(hv) and hv > 0):
+            raise InvalidValueError(f"velocity limit horizon: expected > 0 [s], got {hv}")
+        _acceleration_bounds(model.joint_positions(), model.joint_velocities(), model.q_min,
+                             model.q_max, model.v_max, h, hv, position, velocity,
+                             self._lower, self._upper)
+        return self._lower, self._upper, slice(model.base_dofs, model.nv)
+
+    def _state(self) -> dict[str, object]:
+        return {k: v for k, v in vars(self).items()
+                if k not in ("_lower", "_upper", "velocity")}
+
+    def __repr__(self) -> str:
+        fields = ", ".join(f"{k.lstrip('_')}={v!r}" for k, v in self._state().items())
+        return f"{type(self).__name__}({fields})"
+
+    def __eq__(self, other: object) -> bool:
+        return type(other) is type(self) and other._state() == self._state()  # type: ignore[attr-defined]
+
+    __hash__ = None  # type: ignore[assignment]  # mutable
+
+
+class JointVelocityLimits(_AccelerationBound):
+    """Velocity limits reached no sooner than ``horizon`` seconds (``None``: the period).
+
+    When the controller's :class:`JointLimits` are enabled too, they evaluate both bounds
+    in one pass (the contradiction rule of the module docstring needs both) and this
+    constraint adds nothing of its own.
+    """
+
+    def __init__(self, enabled: bool = True, horizon: float | None = None,
+                 name: str = "velocity_limits") -> None:
+        super().__init__(name, enabled)
         self.horizon = horizon
-
-    @property
-    def horizon(self) -> float:
-        """The horizon ``h`` [s] (finite, > 0)."""
-        return self._horizon
-
-    @horizon.setter
-    def horizon(self, value: float) -> None:
-        self._horizon = _horizon(value, "joint limit horizon")
-
-
-class JointVelocityLimits(_Switch):
-    """Velocity limits reached no sooner than ``horizon`` seconds (``None``: the period)."""
-
-    def __init__(self, enabled: bool = True, horizon: float | None = None) -> None:
-        super().__init__(enabled)
-        self.horizon = horizon
+        self._merged_into: JointLimits | None = None
 
     @property
     def horizon(self) -> float | None:
@@ -137,39 +153,75 @@ class JointVelocityLimits(_Switch):
     def horizon(self, value: float | None) -> None:
         self._horizon = None if value is None else _horizon(value, "velocity limit horizon")
 
+    def _state(self) -> dict[str, object]:
+        state = super()._state()
+        state.pop("_merged_into", None)
+        return state
+
+    def bounds(self, context: ConstraintContext) -> Bounds | None:
+        """``((-v_max - v) / h_v, (v_max - v) / h_v)`` on the actuated accelerations."""
+        merged = self._merged_into
+        if merged is not None and merged.enabled and merged.velocity is self:
+            return None  # evaluated with the position limits
+        return self._evaluate(context, False, True, 1.0, self._horizon)
+
+
+class JointLimits(_AccelerationBound):
+    """Position limits through an acceleration bound over ``horizon`` seconds.
+
+    ``velocity``: the velocity limits evaluated together with these (the controller sets
+    its own); where both bounds are on, the tighter side wins and, where they contradict
+    each other, the velocity bound (module docstring).
+    """
+
+    def __init__(self, enabled: bool = True, horizon: float = 0.1,
+                 name: str = "joint_limits") -> None:
+        super().__init__(name, enabled)
+        self.horizon = horizon
+        self.velocity: JointVelocityLimits | None = None
+
+    @property
+    def horizon(self) -> float:
+        """The horizon ``h`` [s] (finite, > 0)."""
+        return self._horizon
+
+    @horizon.setter
+    def horizon(self, value: float) -> None:
+        self._horizon = _horizon(value, "joint limit horizon")
+
+    def merge(self, velocity: JointVelocityLimits | None) -> None:
+        """Evaluate ``velocity`` together with these limits (``None``: on their own)."""
+        if self.velocity is not None and self.velocity._merged_into is self:
+            self.velocity._merged_into = None
+        self.velocity = velocity
+        if velocity is not None:
+            velocity._merged_into = self
+
+    def bounds(self, context: ConstraintContext) -> Bounds | None:
+        """``2 (q_min - q - v h) / h^2 <= dv <= 2 (q_max - q - v h) / h^2`` on the actuated
+        accelerations, combined with the merged velocity limits when they are enabled."""
+        vel = self.velocity
+        if vel is not None and vel.enabled:
+            return self._evaluate(context, True, True, self._horizon, vel.horizon)
+        return self._evaluate(context, True, False, self._horizon, None)
+
 
 class AccelerationBounds:
-    """Bounds on the actuated accelerations from the enabled position and velocity limits.
-
-    Evaluated every cycle into preallocated arrays by one compiled loop. Where the two
-    limits contradict each other the velocity bound wins (see the module docstring). A
-    joint without a position coordinate (``q`` NaN, see
-    :meth:`~ocra_control.RobotModel.joint_positions`) has no position bound.
-    """
+    """The bounds of the module docstring on raw arrays (the kernel :class:`JointLimits` and
+    :class:`JointVelocityLimits` evaluate through), into preallocated arrays."""
 
     def __init__(self, na: int) -> None:
         self.lower = np.zeros(na)
         self.upper = np.zeros(na)
 
     def evaluate(
-        self,
-        position: JointLimits,
-        velocity: JointVelocityLimits,
-        q: np.ndarray,
-        v: np.ndarray,
-        q_min: np.ndarray,
-        q_max: np.ndarray,
-        v_max: np.ndarray,
-        dt: float,
+        self, position: JointLimits, velocity: JointVelocityLimits, q: np.ndarray,
+        v: np.ndarray, q_min: np.ndarray, q_max: np.ndarray, v_max: np.ndarray, dt: float,
     ) -> tuple[np.ndarray, np.ndarray] | None:
         """``(lower, upper)`` [rad/s^2], or ``None`` when both limits are off."""
         if not (position.enabled or velocity.enabled):
             return None
-        hv = dt
-        if velocity.enabled:
-            hv = velocity.horizon if velocity.horizon is not None else dt
-            if not (math.isfinite(hv) and hv > 0):
-                raise InvalidValueError(f"velocity limit horizon: expected > 0 [s], got {hv}")
+        hv = dt if velocity.horizon is None else velocity.horizon
         _acceleration_bounds(q, v, q_min, q_max, v_max, position.horizon, hv,
                              position.enabled, velocity.enabled, self.lower, self.upper)
         return self.lower, self.upper

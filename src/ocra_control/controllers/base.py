@@ -17,7 +17,12 @@ Hard constraints (in every QP the controller solves):
   the floating-base rows, the torques eliminated),
 * the no-motion rows of hard contacts (equalities),
 * friction pyramids and normal-force bounds of active contacts,
-* torque limits, joint position limits and joint velocity limits (each can be switched off).
+* torque limits, joint position limits and joint velocity limits (each can be switched off),
+* the user's constraints (:meth:`WholeBodyController.add_constraint`).
+
+The limits and the user's constraints share one contract
+(:class:`~ocra_control.constraints.Constraint`: bounds or rows over ``dv``, ``tau`` or ``f``);
+:attr:`WholeBodyController.constraints` lists them all.
 
 Inactive contacts have no force unknowns at all, so their force is exactly zero.
 
@@ -41,11 +46,18 @@ from ocra_utils import (
     DuplicateNameError,
     InvalidValueError,
     ModelError,
+    UnknownNameError,
     UnknownTaskError,
 )
 
+from ..constraints.base import (
+    BLOCKS,
+    BoundConstraint,
+    Constraint,
+    ConstraintContext,
+    RowConstraint,
+)
 from ..constraints.limits import (
-    AccelerationBounds,
     JointLimits,
     JointVelocityLimits,
     TorqueLimits,
@@ -147,6 +159,9 @@ class WholeBodyController(abc.ABC):
         self.model = model
         self.dt = float(dt)
         self._formulation = Formulation.parse(formulation)
+        self._user_constraints: dict[str, Constraint] = {}
+        self._constraint_context = ConstraintContext(model, self.dt)
+        self._constraint_plan: list[tuple[Constraint, Any, Any]] = []
         self.torque_limits = TorqueLimits(enabled=bool(torque_limits))
         self.joint_limits = JointLimits(enabled=bool(joint_limits), horizon=joint_limit_horizon)
         self.velocity_limits = JointVelocityLimits(enabled=bool(velocity_limits))
@@ -167,7 +182,6 @@ class WholeBodyController(abc.ABC):
         self.solver_name = solver
         self.solver = _get_solver(solver, self._backend_options(solver),
                                   self.screen_inequalities, self.predict_active_set)
-        self._accel_bounds = AccelerationBounds(model.na)
         self._tasks: dict[str, Task] = {}
         self._dirty = True
         self._last_tau: np.ndarray | None = None
@@ -186,6 +200,7 @@ class WholeBodyController(abc.ABC):
     @torque_limits.setter
     def torque_limits(self, value: TorqueLimits) -> None:
         self._torque_limits = _limit(value, TorqueLimits, "torque_limits")
+        self._dirty = True
 
     @property
     def joint_limits(self) -> JointLimits:
@@ -195,6 +210,8 @@ class WholeBodyController(abc.ABC):
     @joint_limits.setter
     def joint_limits(self, value: JointLimits) -> None:
         self._joint_limits = _limit(value, JointLimits, "joint_limits")
+        value.merge(getattr(self, "_velocity_limits", None))
+        self._dirty = True
 
     @property
     def velocity_limits(self) -> JointVelocityLimits:
@@ -204,6 +221,49 @@ class WholeBodyController(abc.ABC):
     @velocity_limits.setter
     def velocity_limits(self, value: JointVelocityLimits) -> None:
         self._velocity_limits = _limit(value, JointVelocityLimits, "velocity_limits")
+        self._joint_limits.merge(value)
+        self._dirty = True
+
+    # ================================================================== constraints
+    def add_constraint(self, constraint: Constraint) -> Constraint:
+        """Add a hard constraint to every QP of this controller (see
+        :mod:`ocra_control.constraints.base`); it holds from the next cycle on and is checked
+        by the acceptance rule (:attr:`hard_tolerance`) like the built-in ones."""
+        if not isinstance(constraint, (BoundConstraint, RowConstraint)):
+            raise InvalidValueError(
+                f"add_constraint: expected a BoundConstraint or a RowConstraint, got "
+                f"{type(constraint).__name__}")
+        if constraint.block not in BLOCKS:
+            raise InvalidValueError(f"constraint {constraint.name!r}: block "
+                                    f"{constraint.block!r} is not one of {BLOCKS}")
+        if constraint.name in self.constraints:
+            raise DuplicateNameError(f"a constraint named {constraint.name!r} already exists")
+        ctx = self._constraint_context
+        constraint.bind(ctx)  # refuses here, not in a cycle
+        self._user_constraints[constraint.name] = constraint
+        self._dirty = True
+        return constraint
+
+    def remove_constraint(self, name: str) -> Constraint:
+        """Remove a constraint added with :meth:`add_constraint` and return it (the built-in
+        limits are switched off instead: ``controller.joint_limits.enabled = False``)."""
+        constraint = self._user_constraints.pop(name, None) if type(name) is str else None
+        if constraint is None:
+            if name in self.constraints:
+                raise InvalidValueError(f"{name!r} is a built-in limit: switch it off "
+                                        f"(.enabled = False) instead of removing it")
+            raise UnknownNameError(str(name), self._user_constraints, "(constraints)")
+        self._dirty = True
+        return constraint
+
+    @property
+    def constraints(self) -> dict[str, Constraint]:
+        """Every constraint by name: the built-in limits, then the user's (a copy)."""
+        out: dict[str, Constraint] = {
+            c.name: c for c in (self._torque_limits, self._joint_limits, self._velocity_limits)
+        }
+        out.update(self._user_constraints)
+        return out
 
     @property
     def hard_tolerance(self) -> float:
@@ -440,6 +500,7 @@ class WholeBodyController(abc.ABC):
             if not (isinstance(t, Contact) and (t.hard or not t.no_motion))
         ]
         self._updated_tasks = active
+        self._plan_constraints(nf)
         self._constraint_rows = self._count_constraint_rows()  # fixed for the layout
         self._layout_stacks(self._cost_tasks)
         self._dirty = False
@@ -466,28 +527,56 @@ class WholeBodyController(abc.ABC):
         return QPAssembler(self.maps.n)
 
     def _joint_bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """Acceleration bounds of the actuated joints from the enabled limits, or None."""
-        model = self.model
-        return self._accel_bounds.evaluate(
-            self.joint_limits, self.velocity_limits, model.joint_positions(),
-            model.joint_velocities(), model.q_min, model.q_max, model.v_max, self.dt,
-        )
+        """The bounds the enabled joint and velocity limits put on the actuated
+        accelerations at the current state (copies), or None (for checks and tests)."""
+        lower = upper = None
+        for c in (self._joint_limits, self._velocity_limits):
+            b = c.bounds(self._constraint_context) if c.enabled else None
+            if b is not None:
+                lower = b[0].copy() if lower is None else np.maximum(lower, b[0])
+                upper = b[1].copy() if upper is None else np.minimum(upper, b[1])
+        return None if lower is None or upper is None else (lower, upper)
+
+    def _plan_constraints(self, nf: int) -> None:
+        """Bind every constraint to the layout; give each row constraint its storage."""
+        ctx = self._constraint_context
+        ctx.dt = self.dt
+        ctx.force_slices = dict(self._force_slices)
+        ctx.n_forces = nf
+        maps = self.maps
+        blocks = {"dv": maps.dv, "tau": maps.tau, "f": maps.f}
+        plan: list[tuple[Constraint, Any, Any]] = []
+        for c in self.constraints.values():
+            c.bind(ctx)
+            store = None
+            if isinstance(c, RowConstraint):
+                k = int(c.size(ctx))
+                store = (np.zeros((k, ctx.block_size(c.block))), np.zeros(k), np.zeros(k))
+            plan.append((c, blocks[c.block], store))
+        self._constraint_plan = plan
 
     def assemble_constraints(self, asm: QPAssembler) -> None:
-        """Add every hard constraint of the current cycle to ``asm`` (after ``begin``)."""
-        maps, model = self.maps, self.model
-        maps.add_dynamics(asm, model, self._Jc)
+        """Add every hard constraint of the current cycle to ``asm`` (after ``begin``):
+        the dynamics, the hard contacts, the friction pyramids, then every enabled
+        :class:`~ocra_control.constraints.Constraint` (limits and the user's)."""
+        maps = self.maps
+        maps.add_dynamics(asm, self.model, self._Jc)
         if self._hard.size:
             asm.add_equality(maps.dv, self._hard.A, self._hard.r)
         if self._F.shape[0]:
             asm.add_inequality(maps.f, self._F, self._F_lo, self._F_hi)
-        if self.torque_limits.enabled and model.has_torque_limits:
-            lo, hi, _ = model.torque_bounds()
-            asm.add_bounds(maps.tau, lo, hi)
-        bounds = self._joint_bounds()
-        if bounds is not None:
-            nb = model.base_dofs
-            asm.add_bounds(maps.dv, bounds[0], bounds[1], indices=slice(nb, model.nv))
+        ctx = self._constraint_context
+        for c, block, store in self._constraint_plan:
+            if not c._enabled:
+                continue
+            if store is None:
+                b = c.bounds(ctx)  # type: ignore[attr-defined]
+                if b is not None:
+                    asm.add_bounds(block, b[0], b[1], b[2] if len(b) == 3 else None)
+            elif store[1].shape[0]:
+                C, lo, hi = store
+                c.rows(ctx, C, lo, hi)  # type: ignore[attr-defined]
+                asm.add_inequality(block, C, lo, hi)
 
     def assemble_costs(
         self, asm: QPAssembler, stacks: tuple[RowStack, RowStack, RowStack],
@@ -531,6 +620,12 @@ class WholeBodyController(abc.ABC):
         ineq = self._F.shape[0]
         if self._formulation is not Formulation.FULL:
             ineq += self.model.na  # mapped joint bounds (reduced) or torque limits (acc_force)
+        for c, block, store in self._constraint_plan:
+            if store is not None:
+                ineq += store[1].shape[0]
+            elif block.columns is None and c not in (self._torque_limits, self._joint_limits,
+                                                     self._velocity_limits):
+                ineq += block.size  # a user's bounds on a mapped block become rows
         return eq, ineq
 
     # ================================================================== the cycle
@@ -591,6 +686,7 @@ class WholeBodyController(abc.ABC):
             timings["extract"] = now - t_end
         result.timings = timings
         self.last_result = result
+        self._constraint_context.last_tau = result.tau
         return result
 
     def _accepted(self, x: np.ndarray | None, info: dict[str, Any], t_start: float,
@@ -662,7 +758,7 @@ class WholeBodyController(abc.ABC):
         model = self.model
         dv, tau, f = self.maps.split(x)
         if self.torque_limits.enabled:
-            bounds = model.torque_bounds()
+            bounds = model.torque_range()
             tau_max = bounds[1]
             if self._accept_key is not bounds:  # within the hard tolerance: clipped
                 self._accept_key = bounds
