@@ -36,6 +36,16 @@ class QPSolution:
         solve_time: wall time of the backend call, seconds.
         objective: ``0.5 x^T H x + g^T x`` at ``x`` (``nan`` on failure).
         message: the backend's own words on failure, empty on success.
+        y: multipliers of the equalities ``A x = b`` (``n_eq``), or ``None``.
+        z: multipliers of the inequalities ``l <= C x <= u`` (``n_in``), or ``None``.
+        z_box: multipliers of the bounds ``lb <= x <= ub`` (``n``), or ``None`` (also when
+            the problem has no bounds).
+
+    The duals are named and signed as qpsolvers names and signs them: at the solution
+    ``H x + g + A^T y + C^T z + z_box = 0``, a multiplier is ``> 0`` where the upper side of
+    its row or bound is active, ``< 0`` where the lower side is, and ``0`` where neither is.
+    Every adapter of this package fills them on success (quadprog, DAQP and ProxQP return
+    them; a qpsolvers backend when qpsolvers passes them on).
     """
 
     x: np.ndarray
@@ -45,6 +55,23 @@ class QPSolution:
     solve_time: float = 0.0
     objective: float = float("nan")
     message: str = ""
+    y: np.ndarray | None = None
+    z: np.ndarray | None = None
+    z_box: np.ndarray | None = None
+
+    def dual_residual(self, problem: object) -> float:
+        """``max |H x + g + A^T y + C^T z + z_box|`` (``inf`` without duals or on failure)."""
+        if not self.ok or self.y is None or self.z is None:
+            return float("inf")
+        p = problem
+        r = p.H.dot(self.x) + p.g  # type: ignore[attr-defined]
+        if self.y.shape[0]:
+            r += p.A.T.dot(self.y)  # type: ignore[attr-defined]
+        if self.z.shape[0]:
+            r += p.C.T.dot(self.z)  # type: ignore[attr-defined]
+        if self.z_box is not None:
+            r += self.z_box
+        return float(np.abs(r).max()) if r.shape[0] else 0.0
 
     @property
     def ok(self) -> bool:

@@ -123,5 +123,5 @@ class PredictedStages:
         if not (worst >= -tol and worst_b >= -tol and res <= 1e-6 * scale):
             predictor.reset()
             return
-        predictor.accept()
+        predictor.remember_check()
         predictor.adopt(qp, x)

@@ -124,6 +124,31 @@ class OneSidedRows:
                 cols = np.arange(n) if idx is None else idx
                 self.M[start + np.arange(count), cols] = 1.0 if self._positive(side) else -1.0
 
+    def duals(self, mult: np.ndarray, p: QPProblem, y: np.ndarray | None = None
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """``(y, z, z_box)`` over ``p`` (signs of :class:`~ocra_optim.QPSolution`) from the
+        nonnegative multipliers ``mult`` of the stacked rows (one per row of :attr:`M`).
+
+        For ``>=`` rows (stationarity ``H x + g - M^T mult = 0``) and for ``<=`` rows
+        (``H x + g + M^T mult = 0``) alike, a lower side's multiplier is ``-mult`` and an
+        upper side's ``+mult``; an equality's is ``-mult`` (``>=``) or ``+mult`` (``<=``).
+        ``y``: the equalities' multipliers when the backend gives them apart.
+        """
+        if self.n_eq:
+            y = -mult[: self.n_eq] if self.sense == ">=" else mult[: self.n_eq].copy()
+        elif y is None:
+            y = np.zeros(p.n_eq)
+        z = np.zeros(p.n_in)
+        z_box = np.zeros(p.n) if (p.lb is not None or p.ub is not None) else None
+        for side, start, count, idx in self._blocks:
+            if not count:
+                continue
+            sign = -1.0 if side[0] == "l" else 1.0
+            target = z if side in ("l", "u") else z_box
+            if target is not None:
+                _signed(mult[start:start + count], target, idx, sign)
+        return y, z, z_box
+
     def _refill(self, p: QPProblem) -> None:
         if self.n_eq:
             np.copyto(self.M[:self.n_eq], p.A)
@@ -136,6 +161,13 @@ class OneSidedRows:
             _take(getattr(p, side), idx, rhs, positive)
             if side in ("l", "u"):
                 _take(p.C, idx, self.M[start:start + count], positive)
+
+
+def _signed(mult: np.ndarray, out: np.ndarray, idx: np.ndarray | None, sign: float) -> None:
+    if idx is None:
+        out += sign * mult
+    else:
+        out[idx] += sign * mult
 
 
 def _take(src: np.ndarray, idx: np.ndarray | None, out: np.ndarray, positive: bool) -> None:

@@ -41,7 +41,8 @@ Adapters implement three steps: :meth:`QPSolver._prepare` (copy or convert the p
 into the backend's buffers, create or re-create the workspace when the dimensions changed),
 :meth:`QPSolver._call` (the backend call itself, the only timed part) and
 :meth:`QPSolver._unpack` (read the backend's result into ``(x, status, iterations,
-message)``).
+message)``), and :meth:`QPSolver._duals` (the multipliers ``(y, z, z_box)`` of a
+successful solve, named and signed as in qpsolvers: :class:`~ocra_optim.QPSolution`).
 
 Options common to all adapters (keyword-only, each adapter documents which it honours and
 ignores the others, so that a configuration can switch backends by name):
@@ -78,10 +79,12 @@ from ocra_utils import InvalidValueError
 from ..problem import QPProblem
 from ..solution import QPSolution, SolveStatus
 
-__all__ = ["Outcome", "QPSolver", "screen_problem", "short_message"]
+__all__ = ["Duals", "Outcome", "QPSolver", "screen_problem", "short_message"]
 
 #: What :meth:`QPSolver._unpack` returns: ``(x, status, iterations, message)``.
 Outcome = tuple["np.ndarray | None", SolveStatus, int, str]
+#: What :meth:`QPSolver._duals` returns: ``(y, z, z_box)``.
+Duals = tuple["np.ndarray | None", "np.ndarray | None", "np.ndarray | None"]
 
 _MAX_MESSAGE = 300
 
@@ -195,6 +198,10 @@ class QPSolver(abc.ABC):
     default_eps_abs: ClassVar[float | None] = None
     default_eps_rel: ClassVar[float | None] = None
     default_max_iter: ClassVar[int | None] = None
+    #: Whether the nonzero multipliers of a solution belong to linearly independent rows
+    #: and bounds (an active-set method keeps its working set independent: quadprog, DAQP);
+    #: the active-set prediction then holds those instead of computing a support itself.
+    independent_duals: bool = False
     #: Outcomes of a warm-started attempt that are retried once from scratch.
     _retry_statuses: ClassVar[frozenset[SolveStatus]] = frozenset({SolveStatus.FAILED})
 
@@ -257,7 +264,9 @@ class QPSolver(abc.ABC):
                     if math.isfinite(objective):
                         residual = problem.primal_residual(x) if self.compute_residual else 0.0
                         if residual == residual:
-                            return QPSolution(x, status, iterations, residual, elapsed, objective)
+                            y, z, z_box = self._duals(problem)
+                            return QPSolution(x, status, iterations, residual, elapsed,
+                                              objective, "", y, z, z_box)
                     status = SolveStatus.FAILED
                     if not np.isfinite(x).all():
                         message = (f"{self.name}: the backend reported success but returned a "
@@ -296,6 +305,12 @@ class QPSolver(abc.ABC):
     @abc.abstractmethod
     def _unpack(self, raw: Any) -> Outcome:
         """Read ``raw`` into ``(x, status, iterations, message)``; ``x`` must be our own copy."""
+
+    def _duals(self, problem: QPProblem) -> Duals:
+        """``(y, z, z_box)`` of the last successful :meth:`_unpack` (see
+        :class:`~ocra_optim.QPSolution` for names and signs); ``None`` entries for what the
+        backend did not give."""
+        return None, None, None
 
     def _is_warm(self, problem: QPProblem) -> bool:
         """Whether the next solve of ``problem`` would start from the previous solution."""

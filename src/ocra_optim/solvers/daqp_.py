@@ -44,7 +44,7 @@ import numpy as np
 
 from ..problem import QPProblem
 from ..solution import SolveStatus
-from .base import Outcome, QPSolver, changed
+from .base import Duals, Outcome, QPSolver, changed
 
 __all__ = ["DaqpSolver"]
 
@@ -110,6 +110,7 @@ class DaqpSolver(QPSolver):
     """DAQP behind the :class:`QPSolver` interface (see the module documentation)."""
 
     name: str = "daqp"
+    independent_duals = True  # a dual active-set method, independent working set
     default_eps_abs: ClassVar[float | None] = 1e-9
 
     def __init__(self, **options: Any) -> None:
@@ -148,6 +149,15 @@ class DaqpSolver(QPSolver):
         if not math.isfinite(x.dot(x)):
             return math.nan
         return float(self._fval)
+
+    def _duals(self, problem: QPProblem) -> Duals:
+        """DAQP's ``lam`` over ``[bounds; A; C]`` (its signs are qpsolvers')."""
+        lam, ws = getattr(self, "_lam", None), self._ws
+        if lam is None or ws is None:
+            return None, None, None
+        nb, n_eq = ws.nb, problem.n_eq
+        return (lam[nb:nb + n_eq].copy(), lam[nb + n_eq:].copy(),
+                lam[:nb].copy() if nb else None)
 
     def _workspace(self, key: tuple[int, int, int, bool]) -> _Workspace:
         ws = self._spaces.get(key)
@@ -220,6 +230,7 @@ class DaqpSolver(QPSolver):
             return None, _exit_status(flag), -1, f"daqp: {stage} failed, exit flag {flag} ({name})"
         x, fval, flag, info = result
         self._fval = fval
+        self._lam = info.get("lam")
         status = _exit_status(int(flag))
         iterations = int(info.get("iterations", -1))
         if status is SolveStatus.SOLVED:

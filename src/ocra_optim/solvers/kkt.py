@@ -333,11 +333,15 @@ def solve_on_active_set(
     L: np.ndarray, x: np.ndarray,
     slack: np.ndarray, act_rows: np.ndarray, act_side: np.ndarray,
     act_bounds: np.ndarray, act_bound_side: np.ndarray, near_rows: np.ndarray,
+    lam_out: np.ndarray | None = None,
 ) -> tuple[int, float, float, int, int, int, int, float]:
     """Solve with ``rows`` of ``C`` and ``bounds`` of ``x`` active (see the module notes).
 
-    ``L`` is an ``(n, n)`` work array; the solution goes into ``x``; the other outputs are
-    those of :func:`check_solution` at ``x`` (the active set for the next prediction).
+    ``L`` is an ``(n, n)`` work array; the solution goes into ``x`` and the multipliers of
+    the equalities, the held rows and the held bounds, in that order, into ``lam_out`` (if given,
+    size ``>= n``; stationarity ``H x + g + G^T lam = 0``, the signs of
+    :class:`~ocra_optim.QPSolution`); the other outputs are those of
+    :func:`check_solution` at ``x`` (the active set for the next prediction).
 
     Returns ``(code, residual, objective, active rows, active bounds, near rows, culprit,
     side)``: ``code`` is :data:`OK` when ``x`` is the minimiser of the whole problem,
@@ -435,6 +439,9 @@ def solve_on_active_set(
     if not abs(objective) < math.inf:
         return VIOLATED, 0.0, 0.0, 0, 0, 0, -1, 0.0
     residual = max(residual, -worst, -worst_b, 0.0)
+    if lam_out is not None:
+        for r in range(k):
+            lam_out[r] = lam[r]
     return OK, residual, objective, n_act, n_bact, n_near, -1, 0.0
 
 
@@ -459,5 +466,5 @@ def warm_up() -> None:
                np.zeros(n, dtype=np.intp), np.zeros(n), np.zeros(m, dtype=np.intp))
     solve_on_active_set(H, g, A, b, C, l, u, none, none, held_rows, held_side, held_rows,
                         held_side, 1e-9, 1e-9, 1e-8, 1e-3, np.zeros((n, n)), np.zeros(n),
-                        *outputs)
+                        *outputs, np.zeros(n))
     check_solution(C, l, u, none, none, A, b, np.zeros(n), 1e-8, 1e-3, *outputs)

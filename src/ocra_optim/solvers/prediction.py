@@ -30,6 +30,7 @@ Hanson) has a linearly independent support, which is the set held.
 from __future__ import annotations
 
 import time
+import warnings
 
 import numpy as np
 from scipy.optimize import nnls
@@ -93,6 +94,7 @@ class ActiveSetPredictor:
         self._last = _Activity(0, 0)
         self._next = _Activity(0, 0)
         self._L = np.zeros((0, 0))
+        self._lam = np.zeros(0)
         self._known = False  # _last belongs to a solution of the current structure
         self.held: ActiveSet | None = None  # what the next prediction holds
         #: why the last :meth:`solve` returned None (a code of :mod:`.kkt`; -1: nothing
@@ -115,6 +117,7 @@ class ActiveSetPredictor:
             self._size = (n, m)
             self._last, self._next = _Activity(n, m), _Activity(n, m)
             self._L = np.zeros((n, n))
+            self._lam = np.zeros(n)
             self.reset()
         key = (n, p.n_eq, m, p.lb is not None or p.ub is not None)
         if self._key != key:
@@ -147,7 +150,7 @@ class ActiveSetPredictor:
             (code, residual, objective, act.n_act, act.n_bact, act.n_near, culprit,
              side) = solve_on_active_set(
                 p.H, p.g, p.A, p.b, p.C, p.l, p.u, lb, ub, *held, self.tol, self.dual_tol,
-                self.active_tol, self.margin, self._L, x, *act.outputs(),
+                self.active_tol, self.margin, self._L, x, *act.outputs(), self._lam,
             )
             if update == 0:
                 self.first_code = code
@@ -161,9 +164,23 @@ class ActiveSetPredictor:
             return None
         self.held = held
         self.updates = update
-        self.accept()
+        self.remember_check()
+        y, z, z_box = self._duals(p, held)
         return QPSolution(x, SolveStatus.SOLVED, update, residual, time.perf_counter() - t0,
-                          objective)
+                          objective, "", y, z, z_box)
+
+    def _duals(self, p: QPProblem, held: ActiveSet) -> tuple[np.ndarray, np.ndarray,
+                                                              np.ndarray | None]:
+        """``(y, z, z_box)`` of the last accepted prediction, over the whole problem."""
+        rows, _, bounds, _ = held
+        lam, n_eq, k_r = self._lam, p.n_eq, rows.shape[0]
+        z = np.zeros(p.n_in)
+        z[rows] = lam[n_eq:n_eq + k_r]
+        z_box = None
+        if p.lb is not None or p.ub is not None:
+            z_box = np.zeros(p.n)
+            z_box[bounds] = lam[n_eq + k_r:n_eq + k_r + bounds.shape[0]]
+        return lam[:n_eq].copy(), z, z_box
 
     # ------------------------------------------------------------------ learn
     def check(self, p: QPProblem, x: np.ndarray) -> tuple[float, float, float]:
@@ -181,10 +198,17 @@ class ActiveSetPredictor:
         )
         return worst, worst_b, residual
 
-    def accept(self) -> None:
-        """The activity of the last :meth:`check` becomes that of the last solution."""
+    def remember_check(self) -> None:
+        """The activity of the last :meth:`check` becomes that of the last solution (the
+        two activity buffers swap: no copy)."""
         self._last, self._next = self._next, self._last
         self._known = True
+
+    def accept(self) -> None:
+        """Deprecated name of :meth:`remember_check`."""
+        warnings.warn("ActiveSetPredictor.accept() is deprecated: use remember_check()",
+                      DeprecationWarning, stacklevel=2)
+        self.remember_check()
 
     def slack(self) -> np.ndarray:
         """Row slacks of the last :meth:`check` (a buffer, overwritten by the next)."""
@@ -195,13 +219,29 @@ class ActiveSetPredictor:
         last = self._last
         return last.near[: last.n_near].copy() if self._known else _NO_ROWS
 
-    def adopt(self, p: QPProblem, x: np.ndarray) -> None:
+    def adopt(self, p: QPProblem, x: np.ndarray, z: np.ndarray | None = None,
+              z_box: np.ndarray | None = None) -> None:
         """Learn from ``x``, a minimiser of ``p`` found by other means, after
-        :meth:`check` at ``x`` and :meth:`accept`: the next prediction holds the independent
-        part of its active set (see the module documentation)."""
+        :meth:`check` at ``x`` and :meth:`remember_check`: the next prediction holds the
+        independent part of its active set (see the module documentation).
+
+        ``z``, ``z_box``: the solution's multipliers, when they come from a backend whose
+        nonzero multipliers sit on linearly independent rows
+        (:attr:`~ocra_optim.solvers.QPSolver.independent_duals`); the active rows and
+        bounds with a nonzero multiplier are then held, with no least squares."""
         last = self._last
         rows, row_side = last.rows[: last.n_act], last.row_side[: last.n_act]
         bounds, bound_side = last.bounds[: last.n_bact], last.bound_side[: last.n_bact]
+        if z is not None and z.shape[0] == p.n_in and (
+                bounds.shape[0] == 0 or (z_box is not None and z_box.shape[0] == p.n)):
+            on_r = z[rows] != 0.0
+            if bounds.shape[0]:
+                assert z_box is not None
+                on_b = z_box[bounds] != 0.0
+                self.held = (rows[on_r], row_side[on_r], bounds[on_b], bound_side[on_b])
+            else:
+                self.held = (rows[on_r], row_side[on_r], _NO_ROWS, _NONE)
+            return
         self.held = _independent(p, x, rows, row_side, bounds, bound_side)
 
 

@@ -58,7 +58,7 @@ from proxsuite import proxqp
 
 from ..problem import QPProblem
 from ..solution import SolveStatus
-from .base import Outcome, QPSolver, changed
+from .base import Duals, Outcome, QPSolver, changed
 
 __all__ = ["ProxsuiteSolver"]
 
@@ -178,6 +178,16 @@ class ProxsuiteSolver(QPSolver):
             qp.update(**self._args, update_preconditioner=self._update_preconditioner)
         qp.solve()
         return qp.results
+
+    def _duals(self, problem: QPProblem) -> Duals:
+        """ProxQP's ``y`` and ``z`` (``z = [z_in; z_box]`` with box constraints)."""
+        raw = self._qp.results
+        z = np.array(raw.z, dtype=float)
+        n_in = problem.n_in
+        z_box = z[n_in:] if z.shape[0] > n_in else None
+        if z_box is not None and problem.lb is None and problem.ub is None:
+            z_box = None
+        return np.array(raw.y, dtype=float), z[:n_in], z_box
 
     def _unpack(self, raw: Any) -> Outcome:
         info = raw.info

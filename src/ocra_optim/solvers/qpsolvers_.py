@@ -46,7 +46,7 @@ from ocra_utils import UnknownSolverError
 from ..problem import QPProblem
 from ..solution import SolveStatus
 from ._rows import OneSidedRows
-from .base import Outcome, QPSolver
+from .base import Duals, Outcome, QPSolver
 
 __all__ = ["OPTION_NAMES", "QpsolversSolver"]
 
@@ -103,6 +103,7 @@ class QpsolversSolver(QPSolver):
             if options.get(key) is None:
                 options[key] = value
         self.backend = backend
+        self.independent_duals = backend in ("quadprog", "daqp")  # active-set methods
         self.name = f"qpsolvers:{backend}"
         super().__init__(**options)
         self._kwargs: dict[str, Any] = dict(self.settings)
@@ -145,11 +146,32 @@ class QpsolversSolver(QPSolver):
             )
         return solution, caught
 
+    def _duals(self, problem: QPProblem) -> Duals:
+        """qpsolvers' ``y``, ``z`` (over our one-sided rows, mapped back) and ``z_box``."""
+        sol = getattr(self, "_solution", None)
+        if sol is None:
+            return None, None, None
+        y, z_rows, z_box = _as_array(sol.y), _as_array(sol.z), _as_array(sol.z_box)
+        if y is not None and y.shape[0] != problem.n_eq:
+            y = None
+        if (problem.lb is None and problem.ub is None) or (z_box is not None
+                                                         and z_box.shape[0] != problem.n):
+            z_box = None
+        rows = self._rows
+        if rows.m == 0:
+            z = np.zeros(problem.n_in)
+        elif z_rows is None or z_rows.shape[0] != rows.m:
+            return y, None, z_box
+        else:
+            _, z, _ = rows.duals(z_rows, problem, y)
+        return y, z, z_box
+
     def _unpack(self, raw: Any) -> Outcome:
         solution, caught = raw
         extras = solution.extras or {}
         iterations = _iterations(extras)
         notes = "; ".join(str(w.message) for w in caught)
+        self._solution = solution
         if solution.found and solution.x is not None:
             x = np.array(solution.x, dtype=float)
             if self._uses_initvals:
@@ -167,6 +189,10 @@ class QpsolversSolver(QPSolver):
                 status = SolveStatus.MAX_ITER
         message = f"{self.name}: {said}" + (f" ({notes})" if notes else "")
         return None, status, iterations, message
+
+
+def _as_array(value: Any) -> np.ndarray | None:
+    return None if value is None else np.array(value, dtype=float).reshape(-1)
 
 
 def _writable(arr: np.ndarray | None) -> np.ndarray | None:

@@ -35,7 +35,7 @@ import quadprog
 from ..problem import QPProblem
 from ..solution import SolveStatus
 from ._rows import OneSidedRows
-from .base import Outcome, QPSolver
+from .base import Duals, Outcome, QPSolver
 
 __all__ = ["QuadprogSolver"]
 
@@ -44,6 +44,7 @@ class QuadprogSolver(QPSolver):
     """quadprog behind the :class:`QPSolver` interface (see the module documentation)."""
 
     name: str = "quadprog"
+    independent_duals = True  # Goldfarb-Idnani adds only independent constraints
 
     def __init__(self, **options: Any) -> None:
         super().__init__(**options)
@@ -51,6 +52,7 @@ class QuadprogSolver(QPSolver):
         self._rows = OneSidedRows(">=", with_equalities=True, with_bounds=True)
         self._a = np.zeros(0)
         self._H: np.ndarray = np.zeros((0, 0))
+        self._lagrangian = np.zeros(0)
 
     def reset(self) -> None:
         self._rows.reset()
@@ -75,8 +77,16 @@ class QuadprogSolver(QPSolver):
         return quadprog.solve_qp(self._H, self._a, rows.M.T, rows.d, rows.n_eq)
 
     def _unpack(self, raw: Any) -> Outcome:
-        x, _f, _xu, iterations = raw[:4]
+        x, _f, _xu, iterations, lagrangian = raw[:5]
+        self._lagrangian = lagrangian
         return x, SolveStatus.SOLVED, int(iterations[0]), ""
+
+    def _duals(self, problem: QPProblem) -> Duals:
+        """quadprog's ``lagrangian`` (one per stacked row, ``>= 0``), mapped back."""
+        if self._rows.m == 0 or self._lagrangian.shape[0] != self._rows.m:
+            return (np.zeros(problem.n_eq), np.zeros(problem.n_in),
+                    None if problem.lb is None and problem.ub is None else np.zeros(problem.n))
+        return self._rows.duals(self._lagrangian, problem)
 
     def _status_from_exception(self, exc: Exception) -> SolveStatus:
         if isinstance(exc, ValueError) and "inconsistent" in str(exc):

@@ -123,6 +123,10 @@ class WorkingSetSolver:
                 return self._finish(p, sol, "subset")
             if not sol.ok:
                 break
+            if sol.z is not None and rows.shape[0] != m:
+                z = np.zeros(m)
+                z[rows] = sol.z
+                sol.z = z
             check = predictor.check(p, sol.x)
             worst = check[0]
             if not worst >= -self.tol:  # some row violated (or NaN data: _finish says so)
@@ -164,9 +168,12 @@ class WorkingSetSolver:
             predictor.reset()
             return sol
         sol.primal_residual = residual
-        predictor.accept()
+        predictor.remember_check()
         if self.predict:
-            predictor.adopt(p, sol.x)
+            if self.inner.independent_duals:
+                predictor.adopt(p, sol.x, sol.z, sol.z_box)
+            else:
+                predictor.adopt(p, sol.x)
         return sol
 
     # ------------------------------------------------------------------ helpers
