@@ -66,7 +66,7 @@ def test_the_working_set_solver_returns_the_duals_of_the_whole_problem():
     ws = WorkingSetSolver(get_solver("quadprog"))
     for stage in ("subset", "predicted"):  # the second solve is answered by the prediction
         sol = ws.solve(problem)
-        assert sol.ok and ws.stage == stage
+        assert sol.ok and ws.method == stage
         scale = 1.0 + np.abs(ref.z).max()
         for a, b in ((ref.y, sol.y), (ref.z, sol.z), (ref.z_box, sol.z_box)):
             np.testing.assert_allclose(b, a, atol=1e-8 * scale)

@@ -36,12 +36,14 @@ from __future__ import annotations
 import abc
 import math
 import time
+import warnings
 from collections.abc import Iterable, Mapping
 from typing import Any
 
 import numpy as np
 
 from ocra_optim.assembly import BlockMap, QPAssembler
+from ocra_optim.solvers import QPSolver, WorkingSetSolver
 from ocra_utils import (
     DuplicateNameError,
     InvalidValueError,
@@ -96,7 +98,7 @@ def _limit(value: Any, kind: type, name: str) -> Any:
 
 
 def _get_solver(name: str, options: Mapping[str, Any] | None, screen: bool = True,
-                predict: bool = True) -> Any:
+                predict: bool = True) -> QPSolver:
     """A solver for the control loop.
 
     Unless told otherwise it skips the solver layer's screening of the problem data: every
@@ -104,7 +106,7 @@ def _get_solver(name: str, options: Mapping[str, Any] | None, screen: bool = Tru
     solution is checked anyway (a NaN anywhere in the data makes the primal residual or the
     objective NaN, which fails the solve), so the screening would only cost time.
     """
-    from ocra_optim import WorkingSetSolver, get_solver
+    from ocra_optim import get_solver
 
     opts = {"check_inputs": False}
     opts.update(options or {})
@@ -126,12 +128,15 @@ class WholeBodyController(abc.ABC):
         joint_limit_horizon: the horizon ``h`` of the position-limit bound [s].
         regularization: overrides of ``{"dv": ..., "tau": ..., "f": ...}``.
         solver_options: keyword options passed to the solver adapter.
-        screen_inequalities: solve with the inequality rows active at the last cycle and
-            verify the others (exact, see :class:`ocra_optim.WorkingSetSolver`); much
-            cheaper when few of the many friction and limit rows are active.
-        predict_active_set: with screening, first solve the QP directly on the previous
-            cycle's active set and keep the answer only if it is the optimum (KKT checked,
-            exact); the backend then runs only in cycles where the active set changes.
+        working_set: give the backend only the inequality rows active at the last cycle
+            and verify the others (exact, see :class:`ocra_optim.WorkingSetSolver`; the
+            cascades' stages do the same); much cheaper when few of the many friction and
+            limit rows are active.
+        predict_active_set: first solve the QP (every stage of a cascade) directly on the
+            previous cycle's active set and keep the answer only if it is the optimum (KKT
+            checked, exact); the backend then runs only in cycles where the active set
+            changes.
+        screen_inequalities: deprecated name of ``working_set``.
     """
 
     def __init__(
@@ -147,8 +152,9 @@ class WholeBodyController(abc.ABC):
         joint_limit_horizon: float = 0.1,
         regularization: Mapping[str, float] | None = None,
         solver_options: Mapping[str, Any] | None = None,
-        screen_inequalities: bool = True,
+        working_set: bool = True,
         predict_active_set: bool = True,
+        screen_inequalities: bool | None = None,
         hard_tolerance: float = HARD_TOLERANCE,
         cycle_budget: float | None = None,
     ) -> None:
@@ -177,11 +183,15 @@ class WholeBodyController(abc.ABC):
         self.hard_tolerance = hard_tolerance
         self.cycle_budget = cycle_budget
         self._solver_options = dict(solver_options or {})
-        self.screen_inequalities = bool(screen_inequalities)
+        if screen_inequalities is not None:
+            warnings.warn("screen_inequalities= is deprecated: use working_set=",
+                          DeprecationWarning, stacklevel=2)
+            working_set = screen_inequalities
+        self.working_set = bool(working_set)
         self.predict_active_set = bool(predict_active_set)
         self.solver_name = solver
-        self.solver = _get_solver(solver, self._backend_options(solver),
-                                  self.screen_inequalities, self.predict_active_set)
+        self.solver: QPSolver = _get_solver(solver, self._backend_options(solver),
+                                            self.working_set, self.predict_active_set)
         self._tasks: dict[str, Task] = {}
         self._dirty = True
         self._last_tau: np.ndarray | None = None
@@ -266,6 +276,13 @@ class WholeBodyController(abc.ABC):
         return out
 
     @property
+    def screen_inequalities(self) -> bool:
+        """Deprecated name of :attr:`working_set`."""
+        warnings.warn("screen_inequalities is deprecated: use working_set",
+                      DeprecationWarning, stacklevel=2)
+        return self.working_set
+
+    @property
     def hard_tolerance(self) -> float:
         """The largest relative hard-constraint violation a result may carry and be OK
         (see :meth:`ocra_optim.QPProblem.relative_violation`, ``docs/conventions.md``)."""
@@ -320,7 +337,7 @@ class WholeBodyController(abc.ABC):
     def set_solver(self, name: str, **options: Any) -> None:
         """Switch the QP backend by name (options as for :func:`ocra_optim.get_solver`)."""
         solver = _get_solver(name, self._backend_options(name, options),
-                             self.screen_inequalities, self.predict_active_set)
+                             self.working_set, self.predict_active_set)
         self.solver = solver
         self.solver_name = name
         self._solver_options = dict(options)
@@ -832,16 +849,18 @@ class WholeBodyController(abc.ABC):
     def prediction_counts(self) -> dict[str, int]:
         """How many solves the predicted active set answered (``"predicted"``) and how many
         went to the backend (``"backend"``), since the solver was made."""
-        stages = getattr(self.solver, "stages", None)  # a WorkingSetSolver counts them
-        if not stages:
+        solver = self.solver
+        if not isinstance(solver, WorkingSetSolver):  # working_set=False: the bare backend
             return {"predicted": 0, "backend": 0}
-        predicted = stages.get("predicted", 0)
-        return {"predicted": predicted, "backend": sum(stages.values()) - predicted}
+        methods = solver.methods
+        predicted = methods["predicted"]
+        return {"predicted": predicted, "backend": sum(methods.values()) - predicted}
 
     @property
     def last_predicted(self) -> bool:
         """Whether the predicted active set answered the last solve."""
-        return getattr(self.solver, "stage", "") == "predicted"
+        solver = self.solver
+        return isinstance(solver, WorkingSetSolver) and solver.method == "predicted"
 
     def describe_tasks(self) -> list[dict[str, object]]:
         """One plain description per task (see :meth:`Task.describe`)."""

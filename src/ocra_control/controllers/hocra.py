@@ -42,7 +42,7 @@ from ocra_optim.prioritization import (
     PrioritizedProblem,
     PrioritizedSolution,
 )
-from ocra_optim.prioritization.base import gather
+from ocra_optim.prioritization.base import CascadeStrategy, gather
 
 from ..model import RobotModel
 from ..tasks.base import Task
@@ -67,8 +67,10 @@ class CascadeController(TransitionsMixin, WholeBodyController):
         model: the robot model.
         rank_tol: relative rank tolerance of the hard equalities and of the held rows.
         feas_tol: inequality violation accepted from an unconstrained stage minimiser.
-        fast_path: let stages skip the QP when their unconstrained minimiser is feasible.
-        working_set: give the QP backend only the inequality rows that matter (exact).
+        fast_path: let stages skip the QP when their unconstrained minimiser is feasible
+            (the cascades' own shortcut; WOCRA has no stages to skip).
+        working_set, predict_active_set: as for every controller
+            (:class:`~ocra_control.WholeBodyController`), here for every stage.
         Other arguments: see :class:`~ocra_control.controllers.base.WholeBodyController`.
     """
 
@@ -79,14 +81,12 @@ class CascadeController(TransitionsMixin, WholeBodyController):
         rank_tol: float = 1e-9,
         feas_tol: float = 1e-9,
         fast_path: bool = True,
-        working_set: bool = True,
         **kwargs: Any,
     ) -> None:
         super().__init__(model, **kwargs)
         self.rank_tol = float(rank_tol)
         self.feas_tol = float(feas_tol)
         self._fast_path = bool(fast_path)
-        self._working_set = bool(working_set)
         self._strategies: list[PrioritizationStrategy] = []
         self._rescue_strategies: list[PrioritizationStrategy] = []
         self._strategy_for_slot(0)  # validates the options now
@@ -108,7 +108,7 @@ class CascadeController(TransitionsMixin, WholeBodyController):
             opts.update(self._backend_options(self.solver_name))
         return {
             "solver_options": opts, "rank_tol": self.rank_tol, "feas_tol": self.feas_tol,
-            "fast_path": self._fast_path, "working_set": self._working_set,
+            "fast_path": self._fast_path, "working_set": self.working_set,
         }
 
     def _strategy_for_slot(self, slot: int) -> PrioritizationStrategy:
@@ -126,15 +126,17 @@ class CascadeController(TransitionsMixin, WholeBodyController):
     def prediction_counts(self) -> dict[str, int]:
         """How many cycles the predicted cascade answered (``"predicted"``) and how many the
         nullspace cascade (``"backend"``), for the live configuration's strategy."""
-        methods = getattr(self.strategy, "methods", None)
-        if not methods:
+        strategy = self.strategy
+        if not isinstance(strategy, CascadeStrategy):
             return {"predicted": 0, "backend": 0}
+        methods = strategy.methods
         return {"predicted": methods["predicted"], "backend": methods["nullspace"]}
 
     @property
     def last_predicted(self) -> bool:
         """Whether the predicted cascade answered the last cycle."""
-        return getattr(self.strategy, "method", "") == "predicted"
+        strategy = self.strategy
+        return isinstance(strategy, CascadeStrategy) and strategy.method == "predicted"
 
     @property
     def fast_path(self) -> bool:

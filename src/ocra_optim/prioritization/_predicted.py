@@ -19,6 +19,7 @@ number of calls.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Hashable, Sequence
 
 import numpy as np
@@ -83,12 +84,19 @@ class PredictedStages:
         for predictor in self._predictors.values():
             predictor.reset()
 
-    def ready(self) -> bool:
-        """Whether to try the predicted path this call (False while paused)."""
+    def count_down_pause(self) -> bool:
+        """Start a call: one call of a pause is spent; True when the predicted path is to be
+        tried this call (no pause left), False while paused."""
         if self._pause:
             self._pause -= 1
             return False
         return True
+
+    def ready(self) -> bool:
+        """Deprecated name of :meth:`count_down_pause` (it is not a mere query)."""
+        warnings.warn("PredictedStages.ready() is deprecated: use count_down_pause()",
+                      DeprecationWarning, stacklevel=2)
+        return self.count_down_pause()
 
     def _predictor(self, key: Hashable) -> ActiveSetPredictor:
         predictor = self._predictors.get(key)

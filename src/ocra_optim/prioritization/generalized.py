@@ -158,7 +158,7 @@ class GeneralizedHierarchicalStrategy(CascadeStrategy):
         a = self.check_alpha(alpha, n_terms) if validate else alpha
         names = list(labels) if labels is not None else [f"task {k}" for k in range(n_terms)]
         plan = self.plan(a)
-        if plan and self.predict and self.predicted.ready():
+        if plan and self.predict and self.predicted.count_down_pause():
             solved = self._solve_predicted(problem, terms, a, plan, names, started)
             if solved is not None:
                 self._answered(True)

@@ -83,7 +83,7 @@ class HierarchicalStrategy(CascadeStrategy):
         names = list(labels) if labels is not None else []
         if len(names) != len(levels):  # no labels, or none for the one empty level
             names = [f"level {k}" for k in range(len(levels))]
-        if self.predict and self.predicted.ready():
+        if self.predict and self.predicted.count_down_pause():
             solved = self._solve_predicted(problem, levels, names, started)
             if solved is not None:
                 self._answered(True)

@@ -13,6 +13,8 @@ minimiser is tried and the QP solved only when it violates an inequality.
 from __future__ import annotations
 
 import time
+import warnings
+from typing import Any
 
 from ._engine import reduced_cost
 from .base import PrioritizationStrategy
@@ -22,7 +24,18 @@ __all__ = ["WeightedStrategy"]
 
 
 class WeightedStrategy(PrioritizationStrategy):
-    """All task rows in one weighted least-squares cost (see the module documentation)."""
+    """All task rows in one weighted least-squares cost (see the module documentation).
+
+    Deprecated: nothing in the library uses it (:class:`~ocra_control.WocraController` solves
+    its one QP through :class:`~ocra_optim.WorkingSetSolver`); a one-level
+    :class:`~ocra_optim.prioritization.HierarchicalStrategy` solves the same problem. It is
+    kept, warning, for one release because ``ocra_optim`` exports it.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        warnings.warn("WeightedStrategy is deprecated: use HierarchicalStrategy with one "
+                      "level (or WocraController)", DeprecationWarning, stacklevel=2)
+        super().__init__(*args, **kwargs)
 
     def solve(self, problem: PrioritizedProblem, rows: Rows | None = None) -> PrioritizedSolution:
         """Solve with the task rows ``rows`` (all rows when None)."""

@@ -23,25 +23,31 @@ are one compiled pass over the data (:func:`~ocra_optim.solvers.kkt.check_soluti
 sub-problem object of stage 1 is reused while the subset's size and the source problem's
 arrays stay the same, so a backend keeps its workspace and warm start across cycles.
 
-After each solve :attr:`WorkingSetSolver.stage` says which stage answered and
-:attr:`WorkingSetSolver.stages` counts them (``"predicted"``, ``"subset"``, ``"whole"``).
+After each solve :attr:`WorkingSetSolver.method` says which stage answered and
+:attr:`WorkingSetSolver.methods` counts them (``"predicted"``, ``"subset"``, ``"whole"``),
+the names the cascade strategies use for theirs (``method``, ``methods``).
+
+:class:`WorkingSetSolver` is a :class:`~ocra_optim.solvers.QPSolver`: its options
+(``eps_abs``, ``max_iter``, ``warm_start``...) are its backend's, read through; its
+solutions carry the duals of the whole problem (``y``, ``z``, ``z_box``).
 """
 
 from __future__ import annotations
 
-from typing import Any
+import warnings
+from typing import Any, NoReturn
 
 import numpy as np
 
 from ..problem import QPProblem
 from ..solution import QPSolution, SolveStatus
-from .base import QPSolver
+from .base import Outcome, QPSolver
 from .prediction import ActiveSetPredictor
 
 __all__ = ["WorkingSetSolver"]
 
 
-class WorkingSetSolver:
+class WorkingSetSolver(QPSolver):
     """Wrap a :class:`QPSolver`: predict the active set, show the backend only the rows
     that matter (see the module documentation).
 
@@ -62,6 +68,7 @@ class WorkingSetSolver:
     ) -> None:
         self.inner = inner
         inner.compute_residual = False  # computed here, once, over the whole problem
+        self.compute_residual = True
         self.name = inner.name
         self.tol = float(tol)
         self.max_rounds = int(max_rounds)
@@ -72,8 +79,50 @@ class WorkingSetSolver:
         self._source: tuple[Any, ...] = ()
         self.rounds = 0  # backend solves made by the last call
         self.rows_used = 0  # rows of C in the last successful solve
-        self.stage = ""
-        self.stages = {"predicted": 0, "subset": 0, "whole": 0}
+        #: which stage answered the last solve: ``"predicted"``, ``"subset"`` or ``"whole"``
+        self.method = ""
+        #: how many solves each stage answered
+        self.methods = {"predicted": 0, "subset": 0, "whole": 0}
+
+    # the backend's options, read through (this wrapper has none of its own)
+    eps_abs = property(lambda self: self.inner.eps_abs, doc="The backend's ``eps_abs``.")
+    eps_rel = property(lambda self: self.inner.eps_rel, doc="The backend's ``eps_rel``.")
+    max_iter = property(lambda self: self.inner.max_iter, doc="The backend's ``max_iter``.")
+    warm_start = property(lambda self: self.inner.warm_start, doc="The backend's warm start.")
+    check_inputs = property(lambda self: self.inner.check_inputs,
+                            doc="Whether the backend screens the problem data.")
+    retry_cold = property(lambda self: self.inner.retry_cold, doc="The backend's ``retry_cold``.")
+    verbose = property(lambda self: self.inner.verbose, doc="The backend's ``verbose``.")
+    settings = property(lambda self: self.inner.settings, doc="The backend's settings.")
+    independent_duals = property(lambda self: self.inner.independent_duals,
+                                 doc="Whether the backend's duals are independent.")
+
+    @property
+    def stage(self) -> str:
+        """Deprecated name of :attr:`method`."""
+        warnings.warn("WorkingSetSolver.stage is deprecated: use .method", DeprecationWarning,
+                      stacklevel=2)
+        return self.method
+
+    @property
+    def stages(self) -> dict[str, int]:
+        """Deprecated name of :attr:`methods`."""
+        warnings.warn("WorkingSetSolver.stages is deprecated: use .methods",
+                      DeprecationWarning, stacklevel=2)
+        return self.methods
+
+    def __repr__(self) -> str:
+        return f"WorkingSetSolver({self.inner!r}, predict={self.predict!r})"
+
+    # the staged solve replaces the three steps of a backend adapter
+    def _prepare(self, problem: QPProblem) -> NoReturn:
+        raise NotImplementedError("WorkingSetSolver.solve does not go through _prepare")
+
+    def _call(self) -> NoReturn:
+        raise NotImplementedError("WorkingSetSolver.solve does not go through _call")
+
+    def _unpack(self, raw: Any) -> Outcome:
+        raise NotImplementedError("WorkingSetSolver.solve does not go through _unpack")
 
     def reset(self) -> None:
         """Forget the working subset, the predicted active set and the backend's warm start."""
@@ -81,9 +130,6 @@ class WorkingSetSolver:
         self._source = ()
         self.predictor.reset()
         self.inner.reset()
-
-    def __getattr__(self, name: str) -> Any:  # options of the backend (eps_abs, ...)
-        return getattr(self.inner, name)
 
     # ------------------------------------------------------------------ the solve
     def solve(self, problem: QPProblem) -> QPSolution:
@@ -95,8 +141,8 @@ class WorkingSetSolver:
                 assert held is not None
                 self.rows_used = held[0].shape[0]
                 self.rounds = 0
-                self.stage = "predicted"
-                self.stages["predicted"] += 1
+                self.method = "predicted"
+                self.methods["predicted"] += 1
                 return sol
         return self._screened(problem)
 
@@ -153,8 +199,8 @@ class WorkingSetSolver:
         """Residual over the whole problem (``check``: the predictor's check at ``sol.x``
         if already made); NaN data (a skipped NaN row) fails the solve. A good solution's
         active set becomes the next prediction."""
-        self.stage = stage
-        self.stages[stage] += 1
+        self.method = stage
+        self.methods[stage] += 1
         predictor = self.predictor
         if not sol.ok:
             predictor.reset()
