@@ -30,7 +30,7 @@ def test_working_set_solver_counters_and_options(panda):
     with pytest.warns(DeprecationWarning, match="method"):
         assert solver.stage == solver.method
     with pytest.raises(AttributeError):
-        solver.no_such_option  # noqa: B018 - no attribute forwarding any more
+        solver.no_such_option
 
 
 def test_renamed_methods_and_torque_bounds(panda):
