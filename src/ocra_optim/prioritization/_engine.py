@@ -22,12 +22,15 @@ from typing import Any
 import numpy as np
 
 from ..problem import QPProblem
-from ..solution import SolveStatus
+from ..solution import QPSolution, SolveStatus
 from ..solvers.base import QPSolver
+from ..solvers.working_set import MAX_ROUNDS, WORKING_SET_MARGIN, working_set_rounds
 from ._linalg import cholesky_solve, complement, equality_subspace, row_scale
 from .problem import StageReport
 
 __all__ = ["Inequalities", "StageEngine", "Subspace", "reduced_cost"]
+
+_NO_ROWS = np.zeros(0, dtype=np.intp)
 
 
 @dataclass
@@ -179,16 +182,18 @@ class StageEngine:
         feas_tol: inequality violation accepted at a stage's solution.
         fast_path: try the unconstrained minimiser first (False: always call the backend).
         working_set: give the backend only the rows that matter (see :meth:`solve`).
-        max_rounds: working-set rounds before the backend gets every row.
+        max_rounds: working-set rounds before the backend gets every row (the one default
+            of :data:`~ocra_optim.solvers.working_set.MAX_ROUNDS`).
     """
 
-    #: A row whose slack at a stage's solution is below this stays in its working set.
-    active_margin = 1e-6
+    #: A row whose slack at a stage's solution is below this starts in its next working
+    #: set (the one margin of :data:`~ocra_optim.solvers.working_set.WORKING_SET_MARGIN`).
+    active_margin = WORKING_SET_MARGIN
 
     def __init__(
         self, solver: str = "quadprog", solver_options: Mapping[str, Any] | None = None,
         *, feas_tol: float = 1e-9, fast_path: bool = True, working_set: bool = True,
-        max_rounds: int = 4,
+        max_rounds: int = MAX_ROUNDS,
     ) -> None:
         self.solver_name = solver
         self.solver_options = dict(solver_options or {})
@@ -197,7 +202,7 @@ class StageEngine:
         self.working_set = bool(working_set)
         self.max_rounds = int(max_rounds)
         self._solvers: dict[Any, QPSolver] = {}
-        self._active: dict[Any, np.ndarray] = {}
+        self._active: dict[Any, tuple[int, np.ndarray]] = {}  # (rows in all, working set)
         from ..solvers import get_solver
 
         get_solver(solver, **self.solver_options)  # fail now on a bad name or option
@@ -234,11 +239,10 @@ class StageEngine:
         """Minimise over ``sub`` (see the module documentation); ``x`` is None on failure.
 
         1. The unconstrained minimiser, if it satisfies every row (``fast_path``).
-        2. With ``working_set``: the QP over the rows the unconstrained minimiser violates
-           and the rows active at this stage's previous solution only; at its solution every
-           other row is checked, violated ones join and the QP is solved again. A convex
-           QP's minimiser over a subset of its constraints that satisfies the others is the
-           minimiser over all of them, so the result is exact.
+        2. With ``working_set``: the working-set loop of
+           :func:`~ocra_optim.solvers.working_set.working_set_rounds` (the one WOCRA's
+           solver runs), starting from the rows the unconstrained minimiser violates and
+           the rows nearly active at this stage's previous solution; exact.
         3. The QP over every row.
 
         ``relax``: ``sub.x0`` is a previous stage's solution, feasible up to the backend's
@@ -250,7 +254,7 @@ class StageEngine:
         report = StageReport(label=label, dim=sub.dim)
         if sub.dim == 0:
             return sub.x0.copy(), report
-        violated: np.ndarray | None = None
+        violated = _NO_ROWS
         if self.fast_path or ineq.empty:
             y = cholesky_solve(H_y, g_y)
             if y is None and ineq.empty:
@@ -263,30 +267,37 @@ class StageEngine:
                 if not np.max(v) > self.feas_tol:  # also rejects NaN
                     self._active.pop(key, None)
                     return x, report
-                violated = v > self.feas_tol
+                violated = np.flatnonzero(v > self.feas_tol)
         report.qp = True
         backend = self.backend(key)
         if self.working_set:
-            rows = self._active.get(key)
-            if rows is None or rows.shape != (ineq.m,):
-                rows = np.zeros(ineq.m, dtype=bool)
-            if violated is not None:
-                rows = rows | violated
-            for _round in range(self.max_rounds):
-                sel = np.flatnonzero(rows)
+            last = self._active.get(key)
+            start = last[1] if last is not None and last[0] == ineq.m else _NO_ROWS
+            found: list[tuple[np.ndarray, np.ndarray]] = []
+
+            def solve(sel: np.ndarray) -> QPSolution:
                 C_y, l_y, u_y = ineq.in_coordinates(sub, sel)
-                sol = backend.solve(QPProblem(H=H_y, g=g_y, C=C_y, l=l_y, u=u_y))
-                report.iterations += max(0, sol.iterations)
-                report.rows = sel.size
-                if not sol.ok:
-                    break
+                return backend.solve(QPProblem(H=H_y, g=g_y, C=C_y, l=l_y, u=u_y))
+
+            def bad_rows(sol: QPSolution, sel: np.ndarray) -> np.ndarray:
                 x = sub.point(sol.x)
                 v = ineq.violations(x)
-                bad = v > self.feas_tol
-                if not bad.any():
-                    self._active[key] = v > -self.active_margin
-                    return x, report
-                rows = rows | bad
+                found.append((x, v))
+                return np.flatnonzero(v > self.feas_tol)
+
+            sol, sel, _rounds, _seconds, iterations = working_set_rounds(
+                solve, bad_rows, np.union1d(start, violated), self.max_rounds)
+            report.iterations += iterations
+            report.rows = sel.size
+            if sol is not None and sol.ok:
+                x, v = found[-1]
+                self._active[key] = (ineq.m, np.flatnonzero(v > -self.active_margin))
+                return x, report
+            if sol is not None:  # out of iterations: the backend's budget is spent, no more
+                self._active.pop(key, None)
+                report.status = sol.status
+                report.message = sol.message or sol.status.value
+                return None, report
         C_y, l_y, u_y = ineq.in_coordinates(sub)
         report.rows = ineq.m
         sol = backend.solve(QPProblem(H=H_y, g=g_y, C=C_y, l=l_y, u=u_y))
@@ -304,5 +315,5 @@ class StageEngine:
             return None, report
         x = sub.point(sol.x)
         if self.working_set:
-            self._active[key] = ineq.violations(x) > -self.active_margin
+            self._active[key] = (ineq.m, np.flatnonzero(ineq.violations(x) > -self.active_margin))
         return x, report

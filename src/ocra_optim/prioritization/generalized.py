@@ -76,6 +76,8 @@ from __future__ import annotations
 
 import time
 from collections.abc import Hashable, Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -95,6 +97,29 @@ def _count(rows: Rows, m: int) -> int:
     return int(np.asarray(rows).size)
 
 
+@dataclass(eq=False)
+class _Stage:
+    """One computed stage of the plan: its term ``s``, the terms it holds strictly
+    (``hard``), blends (``part``) and minimises (``own``), and their row selections."""
+
+    s: int
+    hard: tuple[int, ...]
+    part: tuple[int, ...]
+    own: tuple[int, ...]
+    rows: Rows  # the own terms' rows
+    hard_rows: Rows | None  # the strictly held terms' rows
+    prow: Rows | None = None  # the blended terms' rows
+    coef: np.ndarray | None = None  # their coefficients, row by row
+    blend: float | None = None  # the one coefficient, when all blended terms share it
+    rest: Rows | None = None  # the own rows minus the blended ones (the blend stage)
+
+
+def _rows_key(rows: Rows) -> Hashable:
+    if isinstance(rows, slice):
+        return (rows.start, rows.stop, rows.step)
+    return np.asarray(rows).tobytes()
+
+
 class GeneralizedHierarchicalStrategy(CascadeStrategy):
     """The generalized cascade of the module documentation.
 
@@ -105,6 +130,10 @@ class GeneralizedHierarchicalStrategy(CascadeStrategy):
             its optimum.
         Other arguments: see :class:`~ocra_optim.prioritization.base.CascadeStrategy`.
     """
+
+    def __init__(self, solver: str = "quadprog", **options: Any) -> None:
+        super().__init__(solver, **options)
+        self._plan_cache: tuple[Hashable, list[_Stage]] | None = None
 
     # ------------------------------------------------------------------ coefficients
     @staticmethod
@@ -140,6 +169,35 @@ class GeneralizedHierarchicalStrategy(CascadeStrategy):
             need = [k for k in range(s) if alpha[k, s] > 0.0]
         return stages[::-1]
 
+    def _stage_plan(self, terms: list[Rows], a: np.ndarray, m: int) -> list[_Stage]:
+        """The computed stages, with their task sets and row selections: one plan that
+        both the predicted and the nullspace cascade walk (cached while ``alpha`` and the
+        terms' rows stay the same)."""
+        key = (a.tobytes(), a.shape[0], m, tuple(_rows_key(t) for t in terms))
+        cached = self._plan_cache
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        cols = a.T.tolist()  # cols[s][k] = alpha[k, s]
+        out: list[_Stage] = []
+        for s in self.plan(a):
+            col = cols[s]
+            hard = tuple(k for k in range(s) if col[k] >= 1.0)
+            part = tuple(k for k in range(s) if 0.0 < col[k] < 1.0)
+            own = tuple(k for k in range(s) if k not in hard) + (s,)
+            stage = _Stage(s=s, hard=hard, part=part, own=own,
+                           rows=gather([terms[k] for k in own], m),
+                           hard_rows=gather([terms[k] for k in hard], m) if hard else None)
+            if part:
+                stage.prow = gather([terms[k] for k in part], m)
+                stage.coef = np.repeat([col[k] for k in part],
+                                       [_count(terms[k], m) for k in part])
+                if len({col[k] for k in part}) == 1:
+                    stage.blend = col[part[0]]
+                stage.rest = gather([terms[k] for k in own if k not in part], m)
+            out.append(stage)
+        self._plan_cache = (key, out)
+        return out
+
     # ------------------------------------------------------------------ solve
     def solve(
         self, problem: PrioritizedProblem, terms: Sequence[Rows], alpha: np.ndarray,
@@ -157,7 +215,7 @@ class GeneralizedHierarchicalStrategy(CascadeStrategy):
         n_terms = len(terms)
         a = self.check_alpha(alpha, n_terms) if validate else alpha
         names = list(labels) if labels is not None else [f"task {k}" for k in range(n_terms)]
-        plan = self.plan(a)
+        plan = self._stage_plan(terms, a, problem.m)
         if plan and self.predict and self.predicted.count_down_pause():
             solved = self._solve_predicted(problem, terms, a, plan, names, started)
             if solved is not None:
@@ -178,7 +236,6 @@ class GeneralizedHierarchicalStrategy(CascadeStrategy):
             if x is None:
                 return self._failure(problem, report.status, report.message, [report], started)
             return self._finish(problem, x, [report], [], started)
-        cols = a.T.tolist()  # cols[s][k] = alpha[k, s]
         stages: list[StageReport] = []
         x_prev = sub0.x0
         prev_sub, prev_hard = sub0, frozenset[int]()
@@ -209,11 +266,9 @@ class GeneralizedHierarchicalStrategy(CascadeStrategy):
                 BZ = None if BZ is None else BZ[keep]
             return sub.restricted(B, at, self.rank_tol, BZ=BZ)[0]
 
-        for s in plan:
+        for st in plan:
             t_stage = time.perf_counter()  # the held subspace counts to the stage's time
-            col = cols[s]
-            hard = frozenset(k for k in range(s) if col[k] >= 1.0)
-            part = [k for k in range(s) if 0.0 < col[k] < 1.0]
+            s, hard, part, own = st.s, frozenset(st.hard), st.part, list(st.own)
             if prev_hard <= hard:
                 sub, new = prev_sub.moved_to(x_prev), sorted(hard - prev_hard)
             else:
@@ -223,22 +278,20 @@ class GeneralizedHierarchicalStrategy(CascadeStrategy):
                 rows = prev_rows if reuse else gather([terms[k] for k in new], m)
                 sub = held(sub, rows, x_prev, prev_M if reuse else None)
             held_sub = sub
-            own = [k for k in range(s) if k not in hard] + [s]
-            rows = gather([terms[k] for k in own], m)
+            rows = st.rows
             xs, M = run(s, names[s], sub, rows, since=t_stage)
-            held_x: Held = ([held_rows(problem, gather([terms[k] for k in hard], m), x_prev)]
-                            if hard else [])
+            held_x: Held = ([held_rows(problem, st.hard_rows, x_prev)]
+                            if st.hard_rows is not None else [])
             if xs is not None:
                 learned.append((s, rows, None, held_x, xs))
             if xs is not None and part:
                 # blend the partial tasks' values between x_prev (strict) and xs (weighted)
-                prow = gather([terms[k] for k in part], m)
-                coef = np.repeat([col[k] for k in part],
-                                 [_count(terms[k], m) for k in part])
+                prow, coef = st.prow, st.coef
+                assert prow is not None and coef is not None
                 A_p = problem.A[prow]
                 targets = coef * (A_p @ x_prev) + (1.0 - coef) * (A_p @ xs)
-                if len({col[k] for k in part}) == 1:
-                    c = col[part[0]]
+                if st.blend is not None:
+                    c = st.blend
                     at = c * x_prev + (1.0 - c) * xs  # meets every blended value
                 else:
                     at, _M = run((s, "targets"), f"{names[s]}/targets", sub, prow, targets)
@@ -248,7 +301,8 @@ class GeneralizedHierarchicalStrategy(CascadeStrategy):
                     xs = None
                 else:
                     sub = held(sub, prow, at)
-                    rows = gather([terms[k] for k in own if k not in part], m)
+                    assert st.rest is not None
+                    rows = st.rest
                     xs, M = run((s, "blend"), f"{names[s]}/blend", sub, rows)
                     if xs is not None:
                         learned.append(((s, "blend"), rows, None,
@@ -271,14 +325,12 @@ class GeneralizedHierarchicalStrategy(CascadeStrategy):
 
     # ------------------------------------------------------------------ predicted stages
     def _solve_predicted(
-        self, problem: PrioritizedProblem, terms: list[Rows], a: np.ndarray, plan: list[int],
-        names: list[str], started: float,
+        self, problem: PrioritizedProblem, terms: list[Rows], a: np.ndarray,
+        plan: list[_Stage], names: list[str], started: float,
     ) -> PrioritizedSolution | None:
         """The plan's stages over ``x`` on their predicted active sets (the same stages,
         held values and blends as the nullspace cascade), or None as soon as one is not
         its optimum."""
-        m = problem.m
-        cols = a.T.tolist()
         stages: list[StageReport] = []
         x_prev: np.ndarray | None = None
         residual = 0.0
@@ -295,38 +347,34 @@ class GeneralizedHierarchicalStrategy(CascadeStrategy):
                                       dim=problem.n - qp.n_eq))
             return xs
 
-        for s in plan:
+        for st in plan:
             t_stage = time.perf_counter()
-            col = cols[s]
-            hard = [k for k in range(s) if col[k] >= 1.0]
-            part = [k for k in range(s) if 0.0 < col[k] < 1.0]
-            if x_prev is None and (hard or part):
+            s = st.s
+            if x_prev is None and (st.hard or st.part):
                 return None  # values held at the hard equalities' own point: nullspace only
             held: Held = []
-            if hard:
+            if st.hard_rows is not None:
                 assert x_prev is not None
-                held = [held_rows(problem, gather([terms[k] for k in hard], m), x_prev)]
-            own = [k for k in range(s) if k not in hard] + [s]
-            xs = stage(s, names[s], gather([terms[k] for k in own], m), None, held, t_stage)
+                held = [held_rows(problem, st.hard_rows, x_prev)]
+            xs = stage(s, names[s], st.rows, None, held, t_stage)
             if xs is None:
                 return None
-            if part:
+            if st.part:
                 assert x_prev is not None
-                prow = gather([terms[k] for k in part], m)
-                coef = np.repeat([col[k] for k in part],
-                                 [_count(terms[k], m) for k in part])
+                prow, coef = st.prow, st.coef
+                assert prow is not None and coef is not None
                 A_p = problem.A[prow]
                 targets = coef * (A_p @ x_prev) + (1.0 - coef) * (A_p @ xs)
-                if len({col[k] for k in part}) == 1:
-                    c = col[part[0]]
+                if st.blend is not None:
+                    c = st.blend
                     at = c * x_prev + (1.0 - c) * xs
                 else:
                     at = stage((s, "targets"), f"{names[s]}/targets", prow, targets, held,
                                time.perf_counter())
                     if at is None:
                         return None
-                rows = gather([terms[k] for k in own if k not in part], m)
-                xs = stage((s, "blend"), f"{names[s]}/blend", rows, None,
+                assert st.rest is not None
+                xs = stage((s, "blend"), f"{names[s]}/blend", st.rest, None,
                            [*held, held_rows(problem, prow, at)], time.perf_counter())
                 if xs is None:
                     return None

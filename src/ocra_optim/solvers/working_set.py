@@ -35,6 +35,7 @@ solutions carry the duals of the whole problem (``y``, ``z``, ``z_box``).
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from typing import Any, NoReturn
 
 import numpy as np
@@ -44,7 +45,58 @@ from ..solution import QPSolution, SolveStatus
 from .base import Outcome, QPSolver
 from .prediction import ActiveSetPredictor
 
-__all__ = ["WorkingSetSolver"]
+_NO_ROWS = np.zeros(0, dtype=np.intp)
+
+__all__ = ["MAX_ROUNDS", "WORKING_SET_MARGIN", "WorkingSetSolver", "working_set_rounds"]
+
+#: Rows whose slack at the last solution is below this (absolute, in the row's units:
+#: N, Nm, rad/s^2) start in the next working set. One value for WOCRA's QP and every
+#: cascade stage: large enough that a row about to become active is already in, small
+#: enough that the friction rows of a loaded contact (slack of newtons) stay out.
+WORKING_SET_MARGIN = 1e-3
+#: Working-set rounds before the backend gets every row (one value everywhere). The active
+#: set rarely changes by more than a few rows per cycle; a fourth round is still cheaper
+#: than the whole problem, which on an ill-conditioned stage (a weakly regularised lower
+#: level of a cascade) is also the solve most likely to fail.
+MAX_ROUNDS = 4
+
+
+def working_set_rounds(
+    solve: Callable[[np.ndarray], QPSolution],
+    violated: Callable[[QPSolution, np.ndarray], np.ndarray],
+    rows: np.ndarray, max_rounds: int = MAX_ROUNDS,
+) -> tuple[QPSolution | None, np.ndarray, int, float, int]:
+    """The working-set loop, the one used by :class:`WorkingSetSolver` and by every stage of
+    the cascades (:class:`~ocra_optim.prioritization._engine.StageEngine`).
+
+    ``solve(rows)`` solves the QP with only the inequality rows ``rows`` (sorted indices);
+    ``violated(sol, rows)`` returns the rows violated at ``sol`` (sorted, any of them). Rows
+    violated and not yet in the set join it and the QP is solved again; the loop ends when
+    no new row is violated (the minimiser of a convex QP over a subset of its constraints
+    that satisfies the others is the minimiser over all of them: exact), when the backend
+    ran out of iterations (its budget is spent: the caller gets that answer), or after
+    ``max_rounds`` solves or a failed solve (the caller then solves the whole problem).
+
+    Returns ``(solution or None, rows, rounds, backend seconds, backend iterations)``;
+    ``None`` means "not settled: solve the whole problem".
+    """
+    elapsed = 0.0
+    iterations = 0
+    for rounds in range(1, max_rounds + 1):
+        sol = solve(rows)
+        elapsed += sol.solve_time
+        iterations += max(sol.iterations, 0)
+        if sol.status is SolveStatus.MAX_ITER:
+            return sol, rows, rounds, elapsed, iterations
+        if not sol.ok:
+            break
+        new = violated(sol, rows)
+        if new.shape[0]:
+            new = new[~np.isin(new, rows, assume_unique=True)]
+        if not new.shape[0]:
+            return sol, rows, rounds, elapsed, iterations
+        rows = np.union1d(rows, new)
+    return None, rows, max_rounds, elapsed, iterations
 
 
 class WorkingSetSolver(QPSolver):
@@ -63,7 +115,8 @@ class WorkingSetSolver(QPSolver):
     """
 
     def __init__(
-        self, inner: QPSolver, *, tol: float = 1e-9, margin: float = 1e-3, max_rounds: int = 3,
+        self, inner: QPSolver, *, tol: float = 1e-9, margin: float = WORKING_SET_MARGIN,
+        max_rounds: int = MAX_ROUNDS,
         predict: bool = True, active_tol: float = 1e-8, dual_tol: float = 1e-9,
     ) -> None:
         self.inner = inner
@@ -155,38 +208,34 @@ class WorkingSetSolver(QPSolver):
             self.rounds = 1
             self.rows_used = 0
             return self._finish(p, inner.solve(p), "subset")
-        # the rows nearly active at the last solution (sorted)
-        rows = predictor.near_rows()
-        elapsed = 0.0
-        iterations = 0
-        for rounds in range(1, self.max_rounds + 1):
+        checked: list[tuple[float, float, float]] = []
+
+        def solve(rows: np.ndarray) -> QPSolution:
             sol = inner.solve(p if rows.shape[0] == m else self._subproblem(p, rows))
-            elapsed += sol.solve_time
-            iterations += max(sol.iterations, 0)
-            if sol.status is SolveStatus.MAX_ITER:  # the backend's budget is spent: no more
-                self.rounds = rounds
-                sol.solve_time = elapsed
-                return self._finish(p, sol, "subset")
-            if not sol.ok:
-                break
-            if sol.z is not None and rows.shape[0] != m:
+            if sol.ok and sol.z is not None and rows.shape[0] != m:
                 z = np.zeros(m)
                 z[rows] = sol.z
                 sol.z = z
+            return sol
+
+        def violated(sol: QPSolution, rows: np.ndarray) -> np.ndarray:
             check = predictor.check(p, sol.x)
-            worst = check[0]
-            if not worst >= -self.tol:  # some row violated (or NaN data: _finish says so)
-                new = (predictor.slack() < -self.tol).nonzero()[0]
-                if new.shape[0]:
-                    new = new[~np.isin(new, rows, assume_unique=True)]
-                if new.shape[0]:
-                    rows = np.union1d(rows, new)
-                    continue
+            checked.append(check)
+            if check[0] >= -self.tol:  # (NaN data: nothing named here, _finish says so)
+                return _NO_ROWS
+            return (predictor.slack() < -self.tol).nonzero()[0]
+
+        # start from the rows nearly active at the last solution (sorted)
+        sol, rows, rounds, elapsed, iterations = working_set_rounds(
+            solve, violated, predictor.near_rows(), self.max_rounds)
+        if sol is not None:
             self.rounds = rounds
             self.rows_used = rows.shape[0]
             sol.solve_time = elapsed
+            if not sol.ok:  # out of iterations: the backend's budget is spent, no more
+                return self._finish(p, sol, "subset")
             sol.iterations = iterations
-            return self._finish(p, sol, "subset", check)
+            return self._finish(p, sol, "subset", checked[-1])
         # the subset did not settle (or a sub-solve failed): solve the whole problem
         sol = inner.solve(p)
         self.rounds = self.max_rounds + 1
