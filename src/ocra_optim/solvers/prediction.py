@@ -68,6 +68,27 @@ class _Activity:
         return (self.slack, self.rows, self.row_side, self.bounds, self.bound_side, self.near)
 
 
+class _Duals:
+    """``(y, z, z_box)`` of an accepted prediction, built when first asked for."""
+
+    __slots__ = ("bounded", "bounds", "lam", "n", "n_eq", "n_in", "rows")
+
+    def __init__(self, lam: np.ndarray, rows: np.ndarray, bounds: np.ndarray, n_eq: int,
+                 n_in: int, n: int, bounded: bool) -> None:
+        self.lam, self.rows, self.bounds = lam, rows, bounds
+        self.n_eq, self.n_in, self.n, self.bounded = n_eq, n_in, n, bounded
+
+    def __call__(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        lam, n_eq, k_r = self.lam, self.n_eq, self.rows.shape[0]
+        z = np.zeros(self.n_in)
+        z[self.rows] = lam[n_eq:n_eq + k_r]
+        z_box = None
+        if self.bounded:
+            z_box = np.zeros(self.n)
+            z_box[self.bounds] = lam[n_eq + k_r:]
+        return lam[:n_eq], z, z_box
+
+
 class ActiveSetPredictor:
     """Remembers the last solution's active set and solves the next QP on it.
 
@@ -165,22 +186,12 @@ class ActiveSetPredictor:
         self.held = held
         self.updates = update
         self.remember_check()
-        y, z, z_box = self._duals(p, held)
+        rows, bounds = held[0], held[2]
+        k = p.n_eq + rows.shape[0] + bounds.shape[0]
+        duals = _Duals(self._lam[:k].copy(), rows, bounds, p.n_eq, p.n_in, p.n,
+                       p.lb is not None or p.ub is not None)
         return QPSolution(x, SolveStatus.SOLVED, update, residual, time.perf_counter() - t0,
-                          objective, "", y, z, z_box)
-
-    def _duals(self, p: QPProblem, held: ActiveSet) -> tuple[np.ndarray, np.ndarray,
-                                                              np.ndarray | None]:
-        """``(y, z, z_box)`` of the last accepted prediction, over the whole problem."""
-        rows, _, bounds, _ = held
-        lam, n_eq, k_r = self._lam, p.n_eq, rows.shape[0]
-        z = np.zeros(p.n_in)
-        z[rows] = lam[n_eq:n_eq + k_r]
-        z_box = None
-        if p.lb is not None or p.ub is not None:
-            z_box = np.zeros(p.n)
-            z_box[bounds] = lam[n_eq + k_r:n_eq + k_r + bounds.shape[0]]
-        return lam[:n_eq].copy(), z, z_box
+                          objective, "", duals_from=duals)
 
     # ------------------------------------------------------------------ learn
     def check(self, p: QPProblem, x: np.ndarray) -> tuple[float, float, float]:
