@@ -23,8 +23,18 @@ bounds with zero slack at it and keeps a linearly independent subset that carrie
 multipliers: a contact point without force has all its friction rows active (four or five
 rows on three unknowns), and holding them all would make the prediction singular. The
 multipliers solve ``H x + g + A^T mu + sum_i s_i lambda_i c_i = 0`` with ``lambda >= 0``
-over the candidates (``s_i`` their sides); a nonnegative least-squares solution (Lawson and
-Hanson) has a linearly independent support, which is the set held.
+over the candidates (``s_i`` their sides).
+
+What is kept is that property: **the held set is linearly independent** and carries the
+multipliers. Where the solution comes from an active-set backend (quadprog, DAQP:
+:attr:`~ocra_optim.solvers.QPSolver.independent_duals`), its own duals
+(:attr:`~ocra_optim.QPSolution.z`, ``z_box``) already have it (such a method only ever adds
+a constraint that is linearly independent of its working set), so the active rows and bounds
+with a nonzero multiplier are held as they are, with no least squares. Otherwise (ProxQP, an
+augmented Lagrangian whose duals may spread over dependent rows; a qpsolvers backend that
+gives none; a cascade stage solved in its nullspace) the multipliers are rebuilt by a
+nonnegative least-squares solution (Lawson and Hanson), whose support is linearly
+independent, and that support is held.
 """
 
 from __future__ import annotations
