@@ -57,6 +57,22 @@ def stage_problem(
     return QPProblem(H=H, g=g, A=E, b=e, C=base.C, l=base.l, u=base.u, lb=base.lb, ub=base.ub)
 
 
+class _StageBuffers:
+    """A stage problem's own arrays, refilled every call (the base arrays are shared)."""
+
+    __slots__ = ("E", "H", "base", "e", "g", "qp")
+
+    def __init__(self, base: QPProblem, n_e: int) -> None:
+        n = base.n
+        self.base = base
+        self.H = np.empty((n, n))
+        self.g = np.empty(n)
+        self.E = np.empty((n_e, n))
+        self.e = np.empty(n_e)
+        self.qp = QPProblem(H=self.H, g=self.g, A=self.E, b=self.e, C=base.C, l=base.l,
+                            u=base.u, lb=base.lb, ub=base.ub)
+
+
 def held_rows(problem: PrioritizedProblem, rows: Rows, at: np.ndarray) -> tuple[np.ndarray,
                                                                              np.ndarray]:
     """The rows ``rows`` of positive weight and their values at ``at``."""
@@ -78,6 +94,37 @@ class PredictedStages:
         self._next_pause = 1
         #: how many calls each path answered
         self.counts = {"predicted": 0, "nullspace": 0}
+        self._buffers: dict[Hashable, _StageBuffers] = {}
+
+    def problem(self, key: Hashable, problem: PrioritizedProblem, rows: Rows,
+                targets: np.ndarray | None, held: Held) -> QPProblem:
+        """:func:`stage_problem` for stage ``key``, in arrays reused from call to call (the
+        same problem object while the sizes and the base problem object stay the same:
+        the stage's predictor keeps its buffers)."""
+        base = problem.base
+        n_eq = base.A.shape[0]
+        n_e = n_eq + sum(B.shape[0] for B, _ in held)
+        buf = self._buffers.get(key)
+        if buf is None or buf.base is not base or buf.E.shape[0] != n_e:
+            buf = self._buffers[key] = _StageBuffers(base, n_e)
+        A, w = problem.A[rows], problem.w[rows]
+        r = problem.r[rows] if targets is None else targets
+        WA = A * w[:, None]
+        np.dot(WA.T, A, out=buf.H)
+        buf.H += base.H
+        np.dot(WA.T, r, out=buf.g)
+        np.subtract(base.g, buf.g, out=buf.g)
+        if n_e:
+            E, e = buf.E, buf.e
+            E[:n_eq] = base.A
+            e[:n_eq] = base.b
+            i = n_eq
+            for B, v in held:
+                k = B.shape[0]
+                E[i:i + k] = B
+                e[i:i + k] = v
+                i += k
+        return buf.qp
 
     def reset(self) -> None:
         """Forget every stage's active set."""

@@ -84,7 +84,7 @@ import numpy as np
 from ocra_utils import InvalidValueError, ShapeError
 
 from ._engine import Subspace, reduced_cost
-from ._predicted import Held, held_rows, stage_problem
+from ._predicted import Held, held_rows
 from .base import CascadeStrategy, gather
 from .problem import PrioritizedProblem, PrioritizedSolution, Rows, StageReport
 
@@ -320,7 +320,8 @@ class GeneralizedHierarchicalStrategy(CascadeStrategy):
         assert x is not None
         if self.predict and not note:
             for key, rows, targets, held_x, xk in learned:
-                self.predicted.learn(key, stage_problem(problem, rows, targets, held_x), xk)
+                self.predicted.learn(key, self.predicted.problem(key, problem, rows, targets,
+                                                                  held_x), xk)
         return self._finish(problem, x, stages, terms, started, note)
 
     # ------------------------------------------------------------------ predicted stages
@@ -337,7 +338,7 @@ class GeneralizedHierarchicalStrategy(CascadeStrategy):
 
         def stage(key: Hashable, label: str, rows: Rows, targets: np.ndarray | None,
                   held: Held, since: float) -> np.ndarray | None:
-            qp = stage_problem(problem, rows, targets, held)
+            qp = self.predicted.problem(key, problem, rows, targets, held)
             found = self.predicted.solve(key, qp)
             if found is None:
                 return None

@@ -51,7 +51,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ._engine import reduced_cost
-from ._predicted import held_rows, stage_problem
+from ._predicted import held_rows
 from .base import CascadeStrategy
 from .problem import PrioritizedProblem, PrioritizedSolution, Rows, StageReport
 
@@ -104,7 +104,7 @@ class HierarchicalStrategy(CascadeStrategy):
         residual = 0.0
         for k, rows in enumerate(levels):
             t = time.perf_counter()
-            qp = stage_problem(problem, rows, None, held)
+            qp = self.predicted.problem(k, problem, rows, None, held)
             found = self.predicted.solve(k, qp)
             if found is None:
                 return None
@@ -121,7 +121,7 @@ class HierarchicalStrategy(CascadeStrategy):
         """Each level's predictor learns the active set of its nullspace solution."""
         held: list[tuple[np.ndarray, np.ndarray]] = []
         for k, (rows, xk) in enumerate(zip(levels, solutions, strict=False)):
-            self.predicted.learn(k, stage_problem(problem, rows, None, held), xk)
+            self.predicted.learn(k, self.predicted.problem(k, problem, rows, None, held), xk)
             held.append(held_rows(problem, rows, xk))
 
     # ------------------------------------------------------------------ nullspace cascade
