@@ -163,3 +163,63 @@ def test_add_constraint_refuses_what_it_cannot_use(icub):
         ctrl.remove_constraint("joint_limits")
     with pytest.raises(UnknownNameError):
         ctrl.remove_constraint("nope")
+
+
+class _Impossible(BoundConstraint):
+    """``tau_0 >= 2 tau_max_0``: contradicts the torque limits."""
+
+    block = "tau"
+
+    def bounds(self, context):
+        model = context.model
+        lower = np.full(1, 2.0 * model.tau_max[0])
+        return lower, np.full(1, np.inf), np.array([0])
+
+
+def test_a_user_constraint_that_cannot_hold_gives_the_flagged_fallback(icub):
+    ctrl = icub_standing(icub)
+    icub.update(icub.q, icub.v)
+    assert ctrl.compute().ok
+    ctrl.add_constraint(_Impossible("impossible"))
+    result = ctrl.compute()
+    assert not result.ok and result.status.name == "FALLBACK"
+    assert np.all(np.abs(result.tau) <= icub.tau_max)
+    ctrl.constraints["impossible"].enabled = False
+    assert ctrl.compute().ok
+
+
+class _Band(BoundConstraint):
+    """``|tau_0 - center| <= 1`` [Nm]."""
+
+    block = "tau"
+
+    def __init__(self, center):
+        super().__init__("band")
+        self.center = float(center)
+
+    def bounds(self, context):
+        return (np.array([self.center - 1.0]), np.array([self.center + 1.0]), np.array([0]))
+
+
+def test_the_acceptance_rule_checks_a_user_constraint(icub):
+    """An answer that breaks only the user's row is rejected like any hard-constraint
+    breach (issue 8's rule), and the cold rescue's answer, which meets it, is returned."""
+    ctrl = icub_standing(icub, solver="daqp")
+    icub.update(icub.q, icub.v)
+    first = ctrl.compute()
+    assert first.ok
+    ctrl.add_constraint(_Band(first.tau[0]))
+    solver = ctrl.solver
+    honest = solver.solve
+
+    def wrong(problem):
+        sol = honest(problem)
+        sol.x = sol.x.copy()
+        sol.x[ctrl.maps.tau.columns.start] += 3.0  # 3 Nm out of the band, inside the limits
+        return sol
+
+    solver.solve = wrong
+    result = ctrl.compute()
+    assert result.ok, result.message
+    assert "breaks a hard constraint" in result.message
+    assert abs(result.tau[0] - first.tau[0]) <= 1.0 + ctrl.hard_tolerance * (1 + abs(result.tau[0]))
