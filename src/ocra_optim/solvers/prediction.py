@@ -23,13 +23,24 @@ bounds with zero slack at it and keeps a linearly independent subset that carrie
 multipliers: a contact point without force has all its friction rows active (four or five
 rows on three unknowns), and holding them all would make the prediction singular. The
 multipliers solve ``H x + g + A^T mu + sum_i s_i lambda_i c_i = 0`` with ``lambda >= 0``
-over the candidates (``s_i`` their sides); a nonnegative least-squares solution (Lawson and
-Hanson) has a linearly independent support, which is the set held.
+over the candidates (``s_i`` their sides).
+
+What is kept is that property: **the held set is linearly independent** and carries the
+multipliers. Where the solution comes from an active-set backend (quadprog, DAQP:
+:attr:`~ocra_optim.solvers.QPSolver.independent_duals`), its own duals
+(:attr:`~ocra_optim.QPSolution.z`, ``z_box``) already have it (such a method only ever adds
+a constraint that is linearly independent of its working set), so the active rows and bounds
+with a nonzero multiplier are held as they are, with no least squares. Otherwise (ProxQP, an
+augmented Lagrangian whose duals may spread over dependent rows; a qpsolvers backend that
+gives none; a cascade stage solved in its nullspace) the multipliers are rebuilt by a
+nonnegative least-squares solution (Lawson and Hanson), whose support is linearly
+independent, and that support is held.
 """
 
 from __future__ import annotations
 
 import time
+import warnings
 
 import numpy as np
 from scipy.optimize import nnls
@@ -67,6 +78,27 @@ class _Activity:
         return (self.slack, self.rows, self.row_side, self.bounds, self.bound_side, self.near)
 
 
+class _Duals:
+    """``(y, z, z_box)`` of an accepted prediction, built when first asked for."""
+
+    __slots__ = ("bounded", "bounds", "lam", "n", "n_eq", "n_in", "rows")
+
+    def __init__(self, lam: np.ndarray, rows: np.ndarray, bounds: np.ndarray, n_eq: int,
+                 n_in: int, n: int, bounded: bool) -> None:
+        self.lam, self.rows, self.bounds = lam, rows, bounds
+        self.n_eq, self.n_in, self.n, self.bounded = n_eq, n_in, n, bounded
+
+    def __call__(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        lam, n_eq, k_r = self.lam, self.n_eq, self.rows.shape[0]
+        z = np.zeros(self.n_in)
+        z[self.rows] = lam[n_eq:n_eq + k_r]
+        z_box = None
+        if self.bounded:
+            z_box = np.zeros(self.n)
+            z_box[self.bounds] = lam[n_eq + k_r:]
+        return lam[:n_eq], z, z_box
+
+
 class ActiveSetPredictor:
     """Remembers the last solution's active set and solves the next QP on it.
 
@@ -93,6 +125,7 @@ class ActiveSetPredictor:
         self._last = _Activity(0, 0)
         self._next = _Activity(0, 0)
         self._L = np.zeros((0, 0))
+        self._lam = np.zeros(0)
         self._known = False  # _last belongs to a solution of the current structure
         self.held: ActiveSet | None = None  # what the next prediction holds
         #: why the last :meth:`solve` returned None (a code of :mod:`.kkt`; -1: nothing
@@ -115,6 +148,7 @@ class ActiveSetPredictor:
             self._size = (n, m)
             self._last, self._next = _Activity(n, m), _Activity(n, m)
             self._L = np.zeros((n, n))
+            self._lam = np.zeros(n)
             self.reset()
         key = (n, p.n_eq, m, p.lb is not None or p.ub is not None)
         if self._key != key:
@@ -147,7 +181,7 @@ class ActiveSetPredictor:
             (code, residual, objective, act.n_act, act.n_bact, act.n_near, culprit,
              side) = solve_on_active_set(
                 p.H, p.g, p.A, p.b, p.C, p.l, p.u, lb, ub, *held, self.tol, self.dual_tol,
-                self.active_tol, self.margin, self._L, x, *act.outputs(),
+                self.active_tol, self.margin, self._L, x, *act.outputs(), self._lam,
             )
             if update == 0:
                 self.first_code = code
@@ -161,9 +195,13 @@ class ActiveSetPredictor:
             return None
         self.held = held
         self.updates = update
-        self.accept()
+        self.remember_check()
+        rows, bounds = held[0], held[2]
+        k = p.n_eq + rows.shape[0] + bounds.shape[0]
+        duals = _Duals(self._lam[:k].copy(), rows, bounds, p.n_eq, p.n_in, p.n,
+                       p.lb is not None or p.ub is not None)
         return QPSolution(x, SolveStatus.SOLVED, update, residual, time.perf_counter() - t0,
-                          objective)
+                          objective, "", duals_from=duals)
 
     # ------------------------------------------------------------------ learn
     def check(self, p: QPProblem, x: np.ndarray) -> tuple[float, float, float]:
@@ -181,10 +219,17 @@ class ActiveSetPredictor:
         )
         return worst, worst_b, residual
 
-    def accept(self) -> None:
-        """The activity of the last :meth:`check` becomes that of the last solution."""
+    def remember_check(self) -> None:
+        """The activity of the last :meth:`check` becomes that of the last solution (the
+        two activity buffers swap: no copy)."""
         self._last, self._next = self._next, self._last
         self._known = True
+
+    def accept(self) -> None:
+        """Deprecated name of :meth:`remember_check`."""
+        warnings.warn("ActiveSetPredictor.accept() is deprecated: use remember_check()",
+                      DeprecationWarning, stacklevel=2)
+        self.remember_check()
 
     def slack(self) -> np.ndarray:
         """Row slacks of the last :meth:`check` (a buffer, overwritten by the next)."""
@@ -195,13 +240,29 @@ class ActiveSetPredictor:
         last = self._last
         return last.near[: last.n_near].copy() if self._known else _NO_ROWS
 
-    def adopt(self, p: QPProblem, x: np.ndarray) -> None:
+    def adopt(self, p: QPProblem, x: np.ndarray, z: np.ndarray | None = None,
+              z_box: np.ndarray | None = None) -> None:
         """Learn from ``x``, a minimiser of ``p`` found by other means, after
-        :meth:`check` at ``x`` and :meth:`accept`: the next prediction holds the independent
-        part of its active set (see the module documentation)."""
+        :meth:`check` at ``x`` and :meth:`remember_check`: the next prediction holds the
+        independent part of its active set (see the module documentation).
+
+        ``z``, ``z_box``: the solution's multipliers, when they come from a backend whose
+        nonzero multipliers sit on linearly independent rows
+        (:attr:`~ocra_optim.solvers.QPSolver.independent_duals`); the active rows and
+        bounds with a nonzero multiplier are then held, with no least squares."""
         last = self._last
         rows, row_side = last.rows[: last.n_act], last.row_side[: last.n_act]
         bounds, bound_side = last.bounds[: last.n_bact], last.bound_side[: last.n_bact]
+        if z is not None and z.shape[0] == p.n_in and (
+                bounds.shape[0] == 0 or (z_box is not None and z_box.shape[0] == p.n)):
+            on_r = z[rows] != 0.0
+            if bounds.shape[0]:
+                assert z_box is not None
+                on_b = z_box[bounds] != 0.0
+                self.held = (rows[on_r], row_side[on_r], bounds[on_b], bound_side[on_b])
+            else:
+                self.held = (rows[on_r], row_side[on_r], _NO_ROWS, _NONE)
+            return
         self.held = _independent(p, x, rows, row_side, bounds, bound_side)
 
 
