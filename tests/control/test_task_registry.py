@@ -267,7 +267,8 @@ def test_extending_md_runs(capsys):
     from pathlib import Path
 
     doc = Path(__file__).resolve().parents[2] / "docs" / "extending.md"
-    (code,) = re.findall(r"```python\n(.*?)```", doc.read_text(), flags=re.S)
+    section = doc.read_text().split("## A task type\n", 1)[1].split("\n## ", 1)[0]
+    (code,) = re.findall(r"```python\n(.*?)```", section, flags=re.S)
     try:
         exec(compile(code, "extending.md", "exec"), {})
     finally:
@@ -309,3 +310,16 @@ def test_item9_names():
         assert spec.target() == "CoM"
     assert check_duration(2) == 2.0 and check_gain(3, "kp", "t") == 3.0
     assert not hasattr(Task, "residual")
+
+
+def test_the_protocol_reads_forms_from_the_registry(height_type):
+    from ocra_coms.tasktypes import TASK_FORMS, form_of, task_type_info
+
+    assert TASK_FORMS["cartesian"] == "position" and TASK_FORMS["relposition"] == "position"
+    assert TASK_FORMS["pose"] == "pose" and TASK_FORMS["planarcontact"] == "none"
+    assert set(TASK_FORMS) == set(d.task_type_names())
+    assert "height" in TASK_FORMS  # a user's type is served like a built-in one
+    assert form_of(RelativePositionTask("h", "r_hand", "chest")).name == "position"
+    info = task_type_info()
+    assert info["relposition"]["desired"]["fields"][0]["unit"] == "m"
+    assert info["force"]["form"] == "wrench" and "reference" in info["relposition"]["elements"]

@@ -17,7 +17,12 @@ Hard constraints (in every QP the controller solves):
   the floating-base rows, the torques eliminated),
 * the no-motion rows of hard contacts (equalities),
 * friction pyramids and normal-force bounds of active contacts,
-* torque limits, joint position limits and joint velocity limits (each can be switched off).
+* torque limits, joint position limits and joint velocity limits (each can be switched off),
+* the user's constraints (:meth:`WholeBodyController.add_constraint`).
+
+The limits and the user's constraints share one contract
+(:class:`~ocra_control.constraints.Constraint`: bounds or rows over ``dv``, ``tau`` or ``f``);
+:attr:`WholeBodyController.constraints` lists them all.
 
 Inactive contacts have no force unknowns at all, so their force is exactly zero.
 
@@ -31,6 +36,7 @@ from __future__ import annotations
 import abc
 import math
 import time
+import warnings
 import weakref
 from collections.abc import Iterable, Mapping
 from typing import Any
@@ -38,15 +44,23 @@ from typing import Any
 import numpy as np
 
 from ocra_optim.assembly import BlockMap, QPAssembler
+from ocra_optim.solvers import QPSolver, WorkingSetSolver
 from ocra_utils import (
     DuplicateNameError,
     InvalidValueError,
     ModelError,
+    UnknownNameError,
     UnknownTaskError,
 )
 
+from ..constraints.base import (
+    BLOCKS,
+    BoundConstraint,
+    Constraint,
+    ConstraintContext,
+    RowConstraint,
+)
 from ..constraints.limits import (
-    AccelerationBounds,
     JointLimits,
     JointVelocityLimits,
     TorqueLimits,
@@ -85,7 +99,7 @@ def _limit(value: Any, kind: type, name: str) -> Any:
 
 
 def _get_solver(name: str, options: Mapping[str, Any] | None, screen: bool = True,
-                predict: bool = True) -> Any:
+                predict: bool = True) -> QPSolver:
     """A solver for the control loop.
 
     Unless told otherwise it skips the solver layer's screening of the problem data: every
@@ -93,7 +107,7 @@ def _get_solver(name: str, options: Mapping[str, Any] | None, screen: bool = Tru
     solution is checked anyway (a NaN anywhere in the data makes the primal residual or the
     objective NaN, which fails the solve), so the screening would only cost time.
     """
-    from ocra_optim import WorkingSetSolver, get_solver
+    from ocra_optim import get_solver
 
     opts = {"check_inputs": False}
     opts.update(options or {})
@@ -115,12 +129,15 @@ class WholeBodyController(abc.ABC):
         joint_limit_horizon: the horizon ``h`` of the position-limit bound [s].
         regularization: overrides of ``{"dv": ..., "tau": ..., "f": ...}``.
         solver_options: keyword options passed to the solver adapter.
-        screen_inequalities: solve with the inequality rows active at the last cycle and
-            verify the others (exact, see :class:`ocra_optim.WorkingSetSolver`); much
-            cheaper when few of the many friction and limit rows are active.
-        predict_active_set: with screening, first solve the QP directly on the previous
-            cycle's active set and keep the answer only if it is the optimum (KKT checked,
-            exact); the backend then runs only in cycles where the active set changes.
+        working_set: give the backend only the inequality rows active at the last cycle
+            and verify the others (exact, see :class:`ocra_optim.WorkingSetSolver`; the
+            cascades' stages do the same); much cheaper when few of the many friction and
+            limit rows are active.
+        predict_active_set: first solve the QP (every stage of a cascade) directly on the
+            previous cycle's active set and keep the answer only if it is the optimum (KKT
+            checked, exact); the backend then runs only in cycles where the active set
+            changes.
+        screen_inequalities: deprecated name of ``working_set``.
     """
 
     def __init__(
@@ -136,8 +153,9 @@ class WholeBodyController(abc.ABC):
         joint_limit_horizon: float = 0.1,
         regularization: Mapping[str, float] | None = None,
         solver_options: Mapping[str, Any] | None = None,
-        screen_inequalities: bool = True,
+        working_set: bool = True,
         predict_active_set: bool = True,
+        screen_inequalities: bool | None = None,
         hard_tolerance: float = HARD_TOLERANCE,
         cycle_budget: float | None = None,
     ) -> None:
@@ -148,6 +166,9 @@ class WholeBodyController(abc.ABC):
         self.model = model
         self.dt = float(dt)
         self._formulation = Formulation.parse(formulation)
+        self._user_constraints: dict[str, Constraint] = {}
+        self._constraint_context = ConstraintContext(model, self.dt)
+        self._constraint_plan: list[tuple[Constraint, Any, Any]] = []
         self.torque_limits = TorqueLimits(enabled=bool(torque_limits))
         self.joint_limits = JointLimits(enabled=bool(joint_limits), horizon=joint_limit_horizon)
         self.velocity_limits = JointVelocityLimits(enabled=bool(velocity_limits))
@@ -163,12 +184,15 @@ class WholeBodyController(abc.ABC):
         self.hard_tolerance = hard_tolerance
         self.cycle_budget = cycle_budget
         self._solver_options = dict(solver_options or {})
-        self.screen_inequalities = bool(screen_inequalities)
+        if screen_inequalities is not None:
+            warnings.warn("screen_inequalities= is deprecated: use working_set=",
+                          DeprecationWarning, stacklevel=2)
+            working_set = screen_inequalities
+        self.working_set = bool(working_set)
         self.predict_active_set = bool(predict_active_set)
         self.solver_name = solver
-        self.solver = _get_solver(solver, self._backend_options(solver),
-                                  self.screen_inequalities, self.predict_active_set)
-        self._accel_bounds = AccelerationBounds(model.na)
+        self.solver: QPSolver = _get_solver(solver, self._backend_options(solver),
+                                            self.working_set, self.predict_active_set)
         self._tasks: dict[str, Task] = {}
         self._dirty = True
         self._last_tau: np.ndarray | None = None
@@ -189,6 +213,7 @@ class WholeBodyController(abc.ABC):
     @torque_limits.setter
     def torque_limits(self, value: TorqueLimits) -> None:
         self._torque_limits = _limit(value, TorqueLimits, "torque_limits")
+        self._dirty = True
 
     @property
     def joint_limits(self) -> JointLimits:
@@ -198,6 +223,8 @@ class WholeBodyController(abc.ABC):
     @joint_limits.setter
     def joint_limits(self, value: JointLimits) -> None:
         self._joint_limits = _limit(value, JointLimits, "joint_limits")
+        value.merge(getattr(self, "_velocity_limits", None))
+        self._dirty = True
 
     @property
     def velocity_limits(self) -> JointVelocityLimits:
@@ -207,6 +234,56 @@ class WholeBodyController(abc.ABC):
     @velocity_limits.setter
     def velocity_limits(self, value: JointVelocityLimits) -> None:
         self._velocity_limits = _limit(value, JointVelocityLimits, "velocity_limits")
+        self._joint_limits.merge(value)
+        self._dirty = True
+
+    # ================================================================== constraints
+    def add_constraint(self, constraint: Constraint) -> Constraint:
+        """Add a hard constraint to every QP of this controller (see
+        :mod:`ocra_control.constraints.base`); it holds from the next cycle on and is checked
+        by the acceptance rule (:attr:`hard_tolerance`) like the built-in ones."""
+        if not isinstance(constraint, (BoundConstraint, RowConstraint)):
+            raise InvalidValueError(
+                f"add_constraint: expected a BoundConstraint or a RowConstraint, got "
+                f"{type(constraint).__name__}")
+        if constraint.block not in BLOCKS:
+            raise InvalidValueError(f"constraint {constraint.name!r}: block "
+                                    f"{constraint.block!r} is not one of {BLOCKS}")
+        if constraint.name in self.constraints:
+            raise DuplicateNameError(f"a constraint named {constraint.name!r} already exists")
+        ctx = self._constraint_context
+        constraint.bind(ctx)  # refuses here, not in a cycle
+        self._user_constraints[constraint.name] = constraint
+        self._dirty = True
+        return constraint
+
+    def remove_constraint(self, name: str) -> Constraint:
+        """Remove a constraint added with :meth:`add_constraint` and return it (the built-in
+        limits are switched off instead: ``controller.joint_limits.enabled = False``)."""
+        constraint = self._user_constraints.pop(name, None) if type(name) is str else None
+        if constraint is None:
+            if name in self.constraints:
+                raise InvalidValueError(f"{name!r} is a built-in limit: switch it off "
+                                        f"(.enabled = False) instead of removing it")
+            raise UnknownNameError(str(name), self._user_constraints, "(constraints)")
+        self._dirty = True
+        return constraint
+
+    @property
+    def constraints(self) -> dict[str, Constraint]:
+        """Every constraint by name: the built-in limits, then the user's (a copy)."""
+        out: dict[str, Constraint] = {
+            c.name: c for c in (self._torque_limits, self._joint_limits, self._velocity_limits)
+        }
+        out.update(self._user_constraints)
+        return out
+
+    @property
+    def screen_inequalities(self) -> bool:
+        """Deprecated name of :attr:`working_set`."""
+        warnings.warn("screen_inequalities is deprecated: use working_set",
+                      DeprecationWarning, stacklevel=2)
+        return self.working_set
 
     @property
     def hard_tolerance(self) -> float:
@@ -263,7 +340,7 @@ class WholeBodyController(abc.ABC):
     def set_solver(self, name: str, **options: Any) -> None:
         """Switch the QP backend by name (options as for :func:`ocra_optim.get_solver`)."""
         solver = _get_solver(name, self._backend_options(name, options),
-                             self.screen_inequalities, self.predict_active_set)
+                             self.working_set, self.predict_active_set)
         self.solver = solver
         self.solver_name = name
         self._solver_options = dict(options)
@@ -450,6 +527,7 @@ class WholeBodyController(abc.ABC):
             if not (isinstance(t, Contact) and (t.hard or not t.no_motion))
         ]
         self._updated_tasks = active
+        self._plan_constraints(nf)
         self._constraint_rows = self._count_constraint_rows()  # fixed for the layout
         self._layout_stacks(self._cost_tasks)
         self._dirty = False
@@ -478,28 +556,56 @@ class WholeBodyController(abc.ABC):
         return QPAssembler(self.maps.n)
 
     def _joint_bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """Acceleration bounds of the actuated joints from the enabled limits, or None."""
-        model = self.model
-        return self._accel_bounds.evaluate(
-            self.joint_limits, self.velocity_limits, model.joint_positions(),
-            model.joint_velocities(), model.q_min, model.q_max, model.v_max, self.dt,
-        )
+        """The bounds the enabled joint and velocity limits put on the actuated
+        accelerations at the current state (copies), or None (for checks and tests)."""
+        lower = upper = None
+        for c in (self._joint_limits, self._velocity_limits):
+            b = c.bounds(self._constraint_context) if c.enabled else None
+            if b is not None:
+                lower = b[0].copy() if lower is None else np.maximum(lower, b[0])
+                upper = b[1].copy() if upper is None else np.minimum(upper, b[1])
+        return None if lower is None or upper is None else (lower, upper)
+
+    def _plan_constraints(self, nf: int) -> None:
+        """Bind every constraint to the layout; give each row constraint its storage."""
+        ctx = self._constraint_context
+        ctx.dt = self.dt
+        ctx.force_slices = dict(self._force_slices)
+        ctx.n_forces = nf
+        maps = self.maps
+        blocks = {"dv": maps.dv, "tau": maps.tau, "f": maps.f}
+        plan: list[tuple[Constraint, Any, Any]] = []
+        for c in self.constraints.values():
+            c.bind(ctx)
+            store = None
+            if isinstance(c, RowConstraint):
+                k = int(c.size(ctx))
+                store = (np.zeros((k, ctx.block_size(c.block))), np.zeros(k), np.zeros(k))
+            plan.append((c, blocks[c.block], store))
+        self._constraint_plan = plan
 
     def assemble_constraints(self, asm: QPAssembler) -> None:
-        """Add every hard constraint of the current cycle to ``asm`` (after ``begin``)."""
-        maps, model = self.maps, self.model
-        maps.add_dynamics(asm, model, self._Jc)
+        """Add every hard constraint of the current cycle to ``asm`` (after ``begin``):
+        the dynamics, the hard contacts, the friction pyramids, then every enabled
+        :class:`~ocra_control.constraints.Constraint` (limits and the user's)."""
+        maps = self.maps
+        maps.add_dynamics(asm, self.model, self._Jc)
         if self._hard.size:
             asm.add_equality(maps.dv, self._hard.A, self._hard.r)
         if self._F.shape[0]:
             asm.add_inequality(maps.f, self._F, self._F_lo, self._F_hi)
-        if self.torque_limits.enabled and model.has_torque_limits:
-            lo, hi, _ = model.torque_bounds()
-            asm.add_bounds(maps.tau, lo, hi)
-        bounds = self._joint_bounds()
-        if bounds is not None:
-            nb = model.base_dofs
-            asm.add_bounds(maps.dv, bounds[0], bounds[1], indices=slice(nb, model.nv))
+        ctx = self._constraint_context
+        for c, block, store in self._constraint_plan:
+            if not c._enabled:
+                continue
+            if store is None:
+                b = c.bounds(ctx)  # type: ignore[attr-defined]
+                if b is not None:
+                    asm.add_bounds(block, b[0], b[1], b[2] if len(b) == 3 else None)
+            elif store[1].shape[0]:
+                C, lo, hi = store
+                c.rows(ctx, C, lo, hi)  # type: ignore[attr-defined]
+                asm.add_inequality(block, C, lo, hi)
 
     def assemble_costs(
         self, asm: QPAssembler, stacks: tuple[RowStack, RowStack, RowStack],
@@ -543,6 +649,12 @@ class WholeBodyController(abc.ABC):
         ineq = self._F.shape[0]
         if self._formulation is not Formulation.FULL:
             ineq += self.model.na  # mapped joint bounds (reduced) or torque limits (acc_force)
+        for c, block, store in self._constraint_plan:
+            if store is not None:
+                ineq += store[1].shape[0]
+            elif block.columns is None and c not in (self._torque_limits, self._joint_limits,
+                                                     self._velocity_limits):
+                ineq += block.size  # a user's bounds on a mapped block become rows
         return eq, ineq
 
     # ================================================================== the cycle
@@ -603,6 +715,7 @@ class WholeBodyController(abc.ABC):
             timings["extract"] = now - t_end
         result.timings = timings
         self.last_result = result
+        self._constraint_context.last_tau = result.tau
         return result
 
     def _accepted(self, x: np.ndarray | None, info: dict[str, Any], t_start: float,
@@ -674,7 +787,7 @@ class WholeBodyController(abc.ABC):
         model = self.model
         dv, tau, f = self.maps.split(x)
         if self.torque_limits.enabled:
-            bounds = model.torque_bounds()
+            bounds = model.torque_range()
             tau_max = bounds[1]
             if self._accept_key is not bounds:  # within the hard tolerance: clipped
                 self._accept_key = bounds
@@ -746,16 +859,18 @@ class WholeBodyController(abc.ABC):
     def prediction_counts(self) -> dict[str, int]:
         """How many solves the predicted active set answered (``"predicted"``) and how many
         went to the backend (``"backend"``), since the solver was made."""
-        stages = getattr(self.solver, "stages", None)  # a WorkingSetSolver counts them
-        if not stages:
+        solver = self.solver
+        if not isinstance(solver, WorkingSetSolver):  # working_set=False: the bare backend
             return {"predicted": 0, "backend": 0}
-        predicted = stages.get("predicted", 0)
-        return {"predicted": predicted, "backend": sum(stages.values()) - predicted}
+        methods = solver.methods
+        predicted = methods["predicted"]
+        return {"predicted": predicted, "backend": sum(methods.values()) - predicted}
 
     @property
     def last_predicted(self) -> bool:
         """Whether the predicted active set answered the last solve."""
-        return getattr(self.solver, "stage", "") == "predicted"
+        solver = self.solver
+        return isinstance(solver, WorkingSetSolver) and solver.method == "predicted"
 
     def describe_tasks(self) -> list[dict[str, object]]:
         """One plain description per task (see :meth:`Task.describe`)."""

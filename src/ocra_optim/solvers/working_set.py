@@ -23,25 +23,83 @@ are one compiled pass over the data (:func:`~ocra_optim.solvers.kkt.check_soluti
 sub-problem object of stage 1 is reused while the subset's size and the source problem's
 arrays stay the same, so a backend keeps its workspace and warm start across cycles.
 
-After each solve :attr:`WorkingSetSolver.stage` says which stage answered and
-:attr:`WorkingSetSolver.stages` counts them (``"predicted"``, ``"subset"``, ``"whole"``).
+After each solve :attr:`WorkingSetSolver.method` says which stage answered and
+:attr:`WorkingSetSolver.methods` counts them (``"predicted"``, ``"subset"``, ``"whole"``),
+the names the cascade strategies use for theirs (``method``, ``methods``).
+
+:class:`WorkingSetSolver` is a :class:`~ocra_optim.solvers.QPSolver`: its options
+(``eps_abs``, ``max_iter``, ``warm_start``...) are its backend's, read through; its
+solutions carry the duals of the whole problem (``y``, ``z``, ``z_box``).
 """
 
 from __future__ import annotations
 
-from typing import Any
+import warnings
+from collections.abc import Callable
+from typing import Any, NoReturn
 
 import numpy as np
 
 from ..problem import QPProblem
 from ..solution import QPSolution, SolveStatus
-from .base import QPSolver
+from .base import Outcome, QPSolver
 from .prediction import ActiveSetPredictor
 
-__all__ = ["WorkingSetSolver"]
+_NO_ROWS = np.zeros(0, dtype=np.intp)
+
+__all__ = ["MAX_ROUNDS", "WORKING_SET_MARGIN", "WorkingSetSolver", "working_set_rounds"]
+
+#: Rows whose slack at the last solution is below this (absolute, in the row's units:
+#: N, Nm, rad/s^2) start in the next working set. One value for WOCRA's QP and every
+#: cascade stage: large enough that a row about to become active is already in, small
+#: enough that the friction rows of a loaded contact (slack of newtons) stay out.
+WORKING_SET_MARGIN = 1e-3
+#: Working-set rounds before the backend gets every row (one value everywhere). The active
+#: set rarely changes by more than a few rows per cycle; a fourth round is still cheaper
+#: than the whole problem, which on an ill-conditioned stage (a weakly regularised lower
+#: level of a cascade) is also the solve most likely to fail.
+MAX_ROUNDS = 4
 
 
-class WorkingSetSolver:
+def working_set_rounds(
+    solve: Callable[[np.ndarray], QPSolution],
+    violated: Callable[[QPSolution, np.ndarray], np.ndarray],
+    rows: np.ndarray, max_rounds: int = MAX_ROUNDS,
+) -> tuple[QPSolution | None, np.ndarray, int, float, int]:
+    """The working-set loop, the one used by :class:`WorkingSetSolver` and by every stage of
+    the cascades (:class:`~ocra_optim.prioritization._engine.StageEngine`).
+
+    ``solve(rows)`` solves the QP with only the inequality rows ``rows`` (sorted indices);
+    ``violated(sol, rows)`` returns the rows violated at ``sol`` (sorted, any of them). Rows
+    violated and not yet in the set join it and the QP is solved again; the loop ends when
+    no new row is violated (the minimiser of a convex QP over a subset of its constraints
+    that satisfies the others is the minimiser over all of them: exact), when the backend
+    ran out of iterations (its budget is spent: the caller gets that answer), or after
+    ``max_rounds`` solves or a failed solve (the caller then solves the whole problem).
+
+    Returns ``(solution or None, rows, rounds, backend seconds, backend iterations)``;
+    ``None`` means "not settled: solve the whole problem".
+    """
+    elapsed = 0.0
+    iterations = 0
+    for rounds in range(1, max_rounds + 1):
+        sol = solve(rows)
+        elapsed += sol.solve_time
+        iterations += max(sol.iterations, 0)
+        if sol.status is SolveStatus.MAX_ITER:
+            return sol, rows, rounds, elapsed, iterations
+        if not sol.ok:
+            break
+        new = violated(sol, rows)
+        if new.shape[0]:
+            new = new[~np.isin(new, rows, assume_unique=True)]
+        if not new.shape[0]:
+            return sol, rows, rounds, elapsed, iterations
+        rows = np.union1d(rows, new)
+    return None, rows, max_rounds, elapsed, iterations
+
+
+class WorkingSetSolver(QPSolver):
     """Wrap a :class:`QPSolver`: predict the active set, show the backend only the rows
     that matter (see the module documentation).
 
@@ -57,11 +115,13 @@ class WorkingSetSolver:
     """
 
     def __init__(
-        self, inner: QPSolver, *, tol: float = 1e-9, margin: float = 1e-3, max_rounds: int = 3,
+        self, inner: QPSolver, *, tol: float = 1e-9, margin: float = WORKING_SET_MARGIN,
+        max_rounds: int = MAX_ROUNDS,
         predict: bool = True, active_tol: float = 1e-8, dual_tol: float = 1e-9,
     ) -> None:
         self.inner = inner
         inner.compute_residual = False  # computed here, once, over the whole problem
+        self.compute_residual = True
         self.name = inner.name
         self.tol = float(tol)
         self.max_rounds = int(max_rounds)
@@ -72,8 +132,50 @@ class WorkingSetSolver:
         self._source: tuple[Any, ...] = ()
         self.rounds = 0  # backend solves made by the last call
         self.rows_used = 0  # rows of C in the last successful solve
-        self.stage = ""
-        self.stages = {"predicted": 0, "subset": 0, "whole": 0}
+        #: which stage answered the last solve: ``"predicted"``, ``"subset"`` or ``"whole"``
+        self.method = ""
+        #: how many solves each stage answered
+        self.methods = {"predicted": 0, "subset": 0, "whole": 0}
+
+    # the backend's options, read through (this wrapper has none of its own)
+    eps_abs = property(lambda self: self.inner.eps_abs, doc="The backend's ``eps_abs``.")
+    eps_rel = property(lambda self: self.inner.eps_rel, doc="The backend's ``eps_rel``.")
+    max_iter = property(lambda self: self.inner.max_iter, doc="The backend's ``max_iter``.")
+    warm_start = property(lambda self: self.inner.warm_start, doc="The backend's warm start.")
+    check_inputs = property(lambda self: self.inner.check_inputs,
+                            doc="Whether the backend screens the problem data.")
+    retry_cold = property(lambda self: self.inner.retry_cold, doc="The backend's ``retry_cold``.")
+    verbose = property(lambda self: self.inner.verbose, doc="The backend's ``verbose``.")
+    settings = property(lambda self: self.inner.settings, doc="The backend's settings.")
+    independent_duals = property(lambda self: self.inner.independent_duals,
+                                 doc="Whether the backend's duals are independent.")
+
+    @property
+    def stage(self) -> str:
+        """Deprecated name of :attr:`method`."""
+        warnings.warn("WorkingSetSolver.stage is deprecated: use .method", DeprecationWarning,
+                      stacklevel=2)
+        return self.method
+
+    @property
+    def stages(self) -> dict[str, int]:
+        """Deprecated name of :attr:`methods`."""
+        warnings.warn("WorkingSetSolver.stages is deprecated: use .methods",
+                      DeprecationWarning, stacklevel=2)
+        return self.methods
+
+    def __repr__(self) -> str:
+        return f"WorkingSetSolver({self.inner!r}, predict={self.predict!r})"
+
+    # the staged solve replaces the three steps of a backend adapter
+    def _prepare(self, problem: QPProblem) -> NoReturn:
+        raise NotImplementedError("WorkingSetSolver.solve does not go through _prepare")
+
+    def _call(self) -> NoReturn:
+        raise NotImplementedError("WorkingSetSolver.solve does not go through _call")
+
+    def _unpack(self, raw: Any) -> Outcome:
+        raise NotImplementedError("WorkingSetSolver.solve does not go through _unpack")
 
     def reset(self) -> None:
         """Forget the working subset, the predicted active set and the backend's warm start."""
@@ -81,9 +183,6 @@ class WorkingSetSolver:
         self._source = ()
         self.predictor.reset()
         self.inner.reset()
-
-    def __getattr__(self, name: str) -> Any:  # options of the backend (eps_abs, ...)
-        return getattr(self.inner, name)
 
     # ------------------------------------------------------------------ the solve
     def solve(self, problem: QPProblem) -> QPSolution:
@@ -95,8 +194,8 @@ class WorkingSetSolver:
                 assert held is not None
                 self.rows_used = held[0].shape[0]
                 self.rounds = 0
-                self.stage = "predicted"
-                self.stages["predicted"] += 1
+                self.method = "predicted"
+                self.methods["predicted"] += 1
                 return sol
         return self._screened(problem)
 
@@ -109,34 +208,34 @@ class WorkingSetSolver:
             self.rounds = 1
             self.rows_used = 0
             return self._finish(p, inner.solve(p), "subset")
-        # the rows nearly active at the last solution (sorted)
-        rows = predictor.near_rows()
-        elapsed = 0.0
-        iterations = 0
-        for rounds in range(1, self.max_rounds + 1):
+        checked: list[tuple[float, float, float]] = []
+
+        def solve(rows: np.ndarray) -> QPSolution:
             sol = inner.solve(p if rows.shape[0] == m else self._subproblem(p, rows))
-            elapsed += sol.solve_time
-            iterations += max(sol.iterations, 0)
-            if sol.status is SolveStatus.MAX_ITER:  # the backend's budget is spent: no more
-                self.rounds = rounds
-                sol.solve_time = elapsed
-                return self._finish(p, sol, "subset")
-            if not sol.ok:
-                break
+            if sol.ok and sol.z is not None and rows.shape[0] != m:
+                z = np.zeros(m)
+                z[rows] = sol.z
+                sol.z = z
+            return sol
+
+        def violated(sol: QPSolution, rows: np.ndarray) -> np.ndarray:
             check = predictor.check(p, sol.x)
-            worst = check[0]
-            if not worst >= -self.tol:  # some row violated (or NaN data: _finish says so)
-                new = (predictor.slack() < -self.tol).nonzero()[0]
-                if new.shape[0]:
-                    new = new[~np.isin(new, rows, assume_unique=True)]
-                if new.shape[0]:
-                    rows = np.union1d(rows, new)
-                    continue
+            checked.append(check)
+            if check[0] >= -self.tol:  # (NaN data: nothing named here, _finish says so)
+                return _NO_ROWS
+            return (predictor.slack() < -self.tol).nonzero()[0]
+
+        # start from the rows nearly active at the last solution (sorted)
+        sol, rows, rounds, elapsed, iterations = working_set_rounds(
+            solve, violated, predictor.near_rows(), self.max_rounds)
+        if sol is not None:
             self.rounds = rounds
             self.rows_used = rows.shape[0]
             sol.solve_time = elapsed
+            if not sol.ok:  # out of iterations: the backend's budget is spent, no more
+                return self._finish(p, sol, "subset")
             sol.iterations = iterations
-            return self._finish(p, sol, "subset", check)
+            return self._finish(p, sol, "subset", checked[-1])
         # the subset did not settle (or a sub-solve failed): solve the whole problem
         sol = inner.solve(p)
         self.rounds = self.max_rounds + 1
@@ -149,8 +248,8 @@ class WorkingSetSolver:
         """Residual over the whole problem (``check``: the predictor's check at ``sol.x``
         if already made); NaN data (a skipped NaN row) fails the solve. A good solution's
         active set becomes the next prediction."""
-        self.stage = stage
-        self.stages[stage] += 1
+        self.method = stage
+        self.methods[stage] += 1
         predictor = self.predictor
         if not sol.ok:
             predictor.reset()
@@ -164,9 +263,12 @@ class WorkingSetSolver:
             predictor.reset()
             return sol
         sol.primal_residual = residual
-        predictor.accept()
+        predictor.remember_check()
         if self.predict:
-            predictor.adopt(p, sol.x)
+            if self.inner.independent_duals:
+                predictor.adopt(p, sol.x, sol.z, sol.z_box)
+            else:
+                predictor.adopt(p, sol.x)
         return sol
 
     # ------------------------------------------------------------------ helpers
