@@ -70,10 +70,6 @@ def check_duration(value: float) -> float:
     return d
 
 
-#: Old private name, still imported by the cascades' modules; use :func:`check_duration`.
-_duration = check_duration
-
-
 def _profile(name: str) -> Callable[[float], float]:
     try:
         return PROFILES[name]

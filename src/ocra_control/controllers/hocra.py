@@ -46,7 +46,7 @@ from ocra_optim.prioritization.base import CascadeStrategy, gather
 
 from ..model import RobotModel
 from ..tasks.base import Task
-from ..transitions import Ramp, TransitionsMixin, _duration
+from ..transitions import Ramp, TransitionsMixin, check_duration
 from .base import WholeBodyController
 from .result import ControllerResult
 
@@ -414,7 +414,7 @@ class HocraController(CascadeController):
         """
         task = self.get_task(name)
         level = Task._check_level(level)
-        duration = _duration(duration)
+        duration = check_duration(duration)
         if level == task.level:
             return
         if duration > 0.0 and task.active:

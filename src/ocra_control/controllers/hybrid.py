@@ -40,7 +40,7 @@ from ocra_utils import InvalidValueError
 
 from ..model import RobotModel
 from ..tasks.base import Task
-from ..transitions import Action, Ramp, Sequence, Transition, _duration
+from ..transitions import Action, Ramp, Sequence, Transition, check_duration
 from .hocra import CascadeController
 
 __all__ = ["HybridController"]
@@ -198,7 +198,7 @@ class HybridController(CascadeController):
         if i == j:
             raise InvalidValueError(f"set_priority: a task has no priority over itself ({i!r})")
         alpha = _coefficient(alpha)
-        duration = _duration(duration)
+        duration = check_duration(duration)
         order = self._sync_order()
         if order.index(i) < order.index(j):
             key = ("priority", i, j)
@@ -239,7 +239,7 @@ class HybridController(CascadeController):
         documentation). The task's explicit coefficients are replaced by the new level's."""
         task = self.get_task(name)
         level = Task._check_level(level)
-        duration = _duration(duration)
+        duration = check_duration(duration)
         self._cancel_involving(name)
         order = self._sync_order()
         if duration == 0.0 or (level == task.level and not self._pairs_overridden(name)):
