@@ -28,6 +28,9 @@ from ocra_utils.conversions import (
     so3_log,
 )
 
+# the deprecated aliases keep their behaviour (their warnings: test_conversions_deprecated.py)
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+
 RNG = np.random.default_rng(20240611)
 
 
