@@ -9,17 +9,19 @@ Threads and who touches what:
   ever mutates the controller, so a change never lands mid-cycle and a desired state is
   applied whole or not at all.
 * zenoh's threads run the **callbacks**: a request is parsed (malformed ones are answered
-  with an error at once) and queued; a reference frame is decoded and stored as the
-  task's newest (latest-value semantics: a slow loop skips stale frames, never queues
-  them); a client liveliness change is noted. Callbacks never block and never call into
-  the controller.
+  with an error at once) and queued; a client liveliness change is noted. Callbacks never
+  block and never call into the controller. Reference frames run no Python on zenoh's
+  threads: they wait in zenoh's ring buffer, and the control thread drains it at the start
+  of each cycle, decoding each frame and keeping only each task's newest (latest-value
+  semantics: a slow loop skips stale frames, never queues them).
 * a **reply thread** sends replies, and a **publisher thread** sends the snapshots: a
   slow or dead subscriber can delay them, never the loop.
 
-Timing: with ``realtime=True`` the loop keeps a fixed period (``1 / rate``); a cycle that
-ends after its slot is an *overrun* (counted, and the schedule restarts from now instead of
-bursting to catch up). With ``realtime=False`` it runs as fast as it can (tests, batch
-runs). The robot's own clock always advances by ``robot.dt`` per cycle.
+Timing: with ``realtime=True`` the loop keeps a fixed period (``1 / rate``), busy-waiting
+the end of each period (``spin``) rather than sleeping through it; a cycle that ends after
+its slot is an *overrun* (counted, and the schedule restarts from now instead of bursting
+to catch up). With ``realtime=False`` it runs as fast as it can (tests, batch runs). The
+robot's own clock always advances by ``robot.dt`` per cycle.
 """
 
 from __future__ import annotations
@@ -65,7 +67,14 @@ from .tasktypes import (
 __all__ = ["ControllerServer", "ServerStats"]
 
 MAX_PENDING_REQUESTS = 256
-SPIN = 2e-4  # [s] before a deadline, poll instead of sleeping (wake-up jitter)
+REF_QUEUE = 256  # reference frames zenoh keeps between two cycles (the oldest drop first)
+#: [s] of each period's end the real-time loop busy-waits instead of sleeping (default:
+#: the whole period). A thread that sleeps wakes late and on a cold core: measured on this
+#: project's 2-vCPU machines, sleeping until 0.2 ms before each deadline doubled every
+#: phase of the cycle (median 0.52 ms instead of 0.35 ms) and gave 10-20 times the
+#: overruns. Spinning costs one core; ``spin=0`` sleeps as long as it can.
+SPIN = 1.0
+MIN_SPIN = 2e-4  # [s] the shortest busy-wait before a deadline (sleep wake-up jitter)
 #: answered on zenoh's thread at once: they read counters only, never the controller
 CALLBACK_OPS = frozenset({"ping", "help"})
 SWITCH_INTERVAL = 2e-4  # [s] GIL switch interval while a server runs (default 5 ms)
@@ -168,6 +177,9 @@ class ControllerServer:
         recorder: a :class:`~ocra_utils.Recorder` that gets one row per cycle.
         autostart: start in the ``running`` state (else ``paused`` until a ``start``).
         on_cycle: called on the control thread after every cycle with ``(server, result)``.
+        spin: [s] of each period's end spent busy-waiting for the deadline instead of
+            sleeping (real time only; see :data:`SPIN`); requests are still served while
+            it waits, and other threads get the interpreter at every switch interval.
     """
 
     def __init__(
@@ -187,6 +199,7 @@ class ControllerServer:
         autostart: bool = True,
         on_cycle: Callable[[ControllerServer, Any], None] | None = None,
         info: dict[str, Any] | None = None,
+        spin: float = SPIN,
     ) -> None:
         self.controller = controller
         self.model = controller.model
@@ -198,6 +211,9 @@ class ControllerServer:
             raise InvalidValueError(f"rate: expected a positive number [Hz], got {rate}")
         self.period = 1.0 / self.rate
         self.realtime = bool(realtime)
+        if isinstance(spin, bool) or not isinstance(spin, (int, float)) or not spin >= 0:
+            raise InvalidValueError(f"spin: expected a time >= 0 [s], got {spin!r}")
+        self.spin = max(float(spin), MIN_SPIN)
         self._state_every = self._decimation(state_rate)
         self._task_every = self._decimation(task_state_rate)
         self.recorder = recorder
@@ -234,6 +250,7 @@ class ControllerServer:
         self.error: BaseException | None = None
         self._threads: list[threading.Thread] = []
         self._zenoh_objects: list[Any] = []
+        self._ref_sub: Any = None
         self._handlers = self._make_handlers()
         self._stop_requested_by: str | None = None
         #: reply from the control thread itself, saving a thread hop (~0.2 ms); off by
@@ -255,10 +272,15 @@ class ControllerServer:
         sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL))
         s = self.session
         k = self.keys
+        self._ref_sub = s.declare_subscriber(k.all_task_refs,
+                                             zenoh.handlers.RingChannel(REF_QUEUE))
         self._zenoh_objects = [
             s.declare_queryable(k.rpc, self._on_query),
             s.declare_queryable(k.all_task_rpc, self._on_query),
-            s.declare_subscriber(k.all_task_refs, self._on_reference),
+            # references wait in zenoh's own ring buffer (no Python runs per frame on
+            # zenoh's threads, so a 1 kHz stream does not take the interpreter from the
+            # loop); the control thread drains it at the start of every cycle
+            self._ref_sub,
             s.liveliness().declare_subscriber(k.all_clients, self._on_client, history=True),
             s.liveliness().declare_token(k.server),
         ]
@@ -303,6 +325,7 @@ class ControllerServer:
             with contextlib.suppress(Exception):
                 obj.undeclare()
         self._zenoh_objects = []
+        self._ref_sub = None
         for pub in list(getattr(self, "_task_pubs", {}).values()):
             with contextlib.suppress(Exception):
                 pub.undeclare()
@@ -345,7 +368,26 @@ class ControllerServer:
         self._requests.append(_Pending(query, op, args, rid, task))
         self._wake.set()
 
+    def _drain_references(self) -> None:
+        """Take every reference frame that arrived since the last cycle (control thread)."""
+        sub = self._ref_sub
+        if sub is None:
+            return
+        for _ in range(REF_QUEUE):
+            try:
+                sample = sub.try_recv()
+            except Exception:  # undeclared while closing
+                return
+            if sample is None:
+                return
+            self._on_reference(sample)
+
     def _on_reference(self, sample: zenoh.Sample) -> None:
+        """One reference frame: decoded, and kept as its task's newest (control thread).
+
+        It arrived after the previous cycle drained the queue, so it is applied one cycle
+        after the one during which it could first be received: its latency is 1 cycle.
+        """
         try:
             task = self.keys.task_of(str(sample.key_expr), "ref")
         except ProtocolError:
@@ -364,7 +406,7 @@ class ControllerServer:
         with self._lock:
             if task in self._latest:
                 self.stats.refs_superseded += 1
-            self._latest[task] = (ref, self.stats.cycles)
+            self._latest[task] = (ref, self.stats.cycles - 1)
 
     def _on_client(self, sample: zenoh.Sample) -> None:
         cid = str(sample.key_expr).rsplit("/", 1)[-1]
@@ -463,11 +505,11 @@ class ControllerServer:
                     now = time.perf_counter()
                     if now >= deadline or self._quit.is_set():
                         break
-                    if deadline - now > SPIN:
-                        self._wake.wait(deadline - now - SPIN)
+                    if deadline - now > self.spin:
+                        self._wake.wait(deadline - now - self.spin)
                         self._wake.clear()
-                    else:  # the last stretch: yield the GIL, wake on time
-                        time.sleep(0)
+                    # else: the last stretch, a busy wait (the core stays warm; other
+                    # threads still get the interpreter at each switch interval)
             else:
                 self._serve_requests()
             if self._quit.is_set():
@@ -490,6 +532,7 @@ class ControllerServer:
         st = self.stats
         st.cycles += 1
         k = st.cycles
+        self._drain_references()
         self._apply_references(k)
         self._check_leases()
         if len(self._ramps):

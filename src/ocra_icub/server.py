@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from ocra_coms import ControllerServer
+from ocra_coms.server import SPIN
 from ocra_coms.session import DEFAULT_ENDPOINT
 from ocra_control import (
     HocraController,
@@ -117,7 +118,7 @@ def build_server(args: argparse.Namespace) -> tuple[ControllerServer, dict[str, 
         ctrl, robot, namespace=args.namespace, listen=args.listen,
         zenoh_config=args.zenoh_config, rate=args.rate, realtime=args.realtime,
         state_rate=args.state_rate, task_state_rate=args.task_state_rate,
-        recorder=recorder, info=info)
+        recorder=recorder, info=info, spin=args.spin)
     meta = {"sim": sim, "taskset": str(path), "controller": args.controller,
             "solver": args.solver, "formulation": args.formulation}
     return server, meta
@@ -204,6 +205,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="mujoco (default) or integrated (the QP's own accelerations)")
     p.add_argument("--realtime", action=argparse.BooleanOptionalAction, default=True,
                    help="keep the period in wall-clock time (default) or run flat out")
+    p.add_argument("--spin", type=float, default=SPIN, metavar="SECONDS",
+                   help="busy-wait this much of each period's end instead of sleeping "
+                        "(default: the whole period, fewest overruns; 0: sleep, saves a core)")
     p.add_argument("--duration", type=float, default=None,
                    help="stop after this many simulated seconds (default: until Ctrl-C)")
     p.add_argument("--viewer", action="store_true", help="open MuJoCo's viewer")
@@ -292,6 +296,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         parser.error("--rate: expected a rate in [1, 10000] Hz")
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         parser.error("--duration: expected a positive number of seconds")
+    if not (math.isfinite(args.spin) and args.spin >= 0):
+        parser.error("--spin: expected a time >= 0 [s]")
     return args
 
 
