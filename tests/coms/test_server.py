@@ -20,7 +20,10 @@ from .helpers import endpoint, integrated_server, wait_until
 def served():
     ep = endpoint()
     srv = integrated_server(ep, state_rate=500.0, task_state_rate=50.0).start()
-    client = ControllerClient(connect=ep, timeout=10.0).connect()
+    # these tests check what the replies say, not how fast they come (bench/coms.py does):
+    # a long request timeout keeps them true on a loaded machine
+    assert wait_until(lambda: srv.stats.cycles > 0, 30.0)
+    client = ControllerClient(connect=ep, timeout=10.0, request_timeout=10.0).connect()
     yield srv, client, ep
     client.close()
     srv.close()
@@ -183,7 +186,7 @@ def test_lease_returns_the_task_to_its_current_state(served):
 
 def test_two_clients_and_one_streamer_per_task(served):
     _srv, client, ep = served
-    with ControllerClient(connect=ep, timeout=10.0) as other:
+    with ControllerClient(connect=ep, timeout=10.0, request_timeout=10.0) as other:
         assert other.task_names() == client.task_names()
         a = client.task("l_hand")
         b = other.task("l_hand")
@@ -225,7 +228,7 @@ def test_levels_and_priorities_on_the_hybrid_controller():
     srv = integrated_server(ep, taskset="icub_hierarchical.xml", controller="hybrid",
                             rate=200.0).start()
     try:
-        with ControllerClient(connect=ep, timeout=10.0) as client:
+        with ControllerClient(connect=ep, timeout=10.0, request_timeout=10.0) as client:
             hand = client.task("r_hand")
             lv = hand.get_level()
             out = hand.set_level(lv + 1, duration=0.2)
@@ -247,7 +250,7 @@ def test_a_client_that_goes_away_triggers_its_lease(served):
     srv, client, ep = served
     hand = client.task("l_hand")
     hand.activate()
-    other = ControllerClient(connect=ep, timeout=10.0).connect()
+    other = ControllerClient(connect=ep, timeout=10.0, request_timeout=10.0).connect()
     mine = other.task("l_hand")
     mine.open_stream(on_lost="deactivate")  # no ttl: only the liveliness token counts
     mine.stream(hand.get_state()["current"])

@@ -18,7 +18,7 @@ from .helpers import endpoint, integrated_server, wait_until
 def served():
     ep = endpoint()
     srv = integrated_server(ep).start()
-    client = ControllerClient(connect=ep, timeout=10.0).connect()
+    client = ControllerClient(connect=ep, timeout=10.0, request_timeout=10.0).connect()
     yield srv, client, ep
     client.close()
     srv.close()
