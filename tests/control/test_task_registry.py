@@ -22,7 +22,7 @@ from ocra_control.taskset.parser import schema_path, schema_text
 from ocra_icub import taskset_cli
 from ocra_utils import DuplicateNameError, InvalidValueError, TaskSetError
 from tests.conftest import random_state
-from tests.control.test_tasks import EPS
+from tests.control.test_tasks import _fd_jacobian_check
 
 RELPOS_XML = """<taskset robot="iCubGazeboV2_5">
   <task name="l_sole" type="planarcontact"><segment>l_sole</segment></task>
@@ -42,26 +42,9 @@ RELPOS_XML = """<taskset robot="iCubGazeboV2_5">
 
 # ====================================================================== the shipped type
 def _fd_check(task, q, v, rng):
-    model = task.model
-    dq = rng.normal(size=model.nv)
-    model.update(q, v)
-    task.update()
-    J = task.jacobian
-    vals = []
-    for s in (1, -1):
-        model.update(pin.integrate(model.model, q, s * EPS * dq), v)
-        vals.append(task.current_position())
-    np.testing.assert_allclose(J @ dq, (vals[0] - vals[1]) / (2 * EPS), atol=2e-6)
-    rates = []
-    for s in (1, -1):
-        model.update(pin.integrate(model.model, q, s * EPS * v), v)
-        task.update()
-        rates.append(task.jacobian @ v)
-    model.update(q, v)
-    task.update()
-    np.testing.assert_allclose(task.drift, (rates[0] - rates[1]) / (2 * EPS), atol=2e-5)
+    _fd_jacobian_check(task, q, v, rng, feature=lambda t: (t.current_position(), None))
     # the velocity error is the rate of the position: r' = J v
-    np.testing.assert_allclose(-task.error_rate, J @ v, atol=1e-9)
+    np.testing.assert_allclose(-task.error_rate, task.jacobian @ v, atol=1e-9)
 
 
 def test_relative_position_jacobian_and_drift(icub):

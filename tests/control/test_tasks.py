@@ -48,7 +48,9 @@ def _feature(task):
     raise AssertionError(task)
 
 
-def _fd_jacobian_check(task, q, v, rng):
+def _fd_jacobian_check(task, q, v, rng, feature=_feature):
+    """The task's Jacobian and drift against central differences of ``feature(task)``
+    (a (vector part, rotation part or None) pair) at a random direction."""
     model = task.model
     dq = rng.normal(size=model.nv)
     model.update(q, v)
@@ -57,7 +59,7 @@ def _fd_jacobian_check(task, q, v, rng):
     vals = []
     for s in (1, -1):
         model.update(pin.integrate(model.model, q, s * EPS * dq), v)
-        vals.append(_feature(task))
+        vals.append(feature(task))
     model.update(q, v)
     task.update()
     (pp, Rp), (pm, Rm) = vals
