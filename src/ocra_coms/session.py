@@ -44,32 +44,31 @@ def _base(config_file: str | os.PathLike | None) -> tuple[zenoh.Config, bool]:
     return zenoh.Config.from_file(path), True
 
 
-def server_config(listen: str | Sequence[str] | None = None,
-                  config_file: str | os.PathLike | None = None) -> zenoh.Config:
-    """A peer config: ``listen`` (default loopback only) and scouting off, or the file's."""
+def _config(mode: str, key: str, endpoints: str | Sequence[str] | None,
+            config_file: str | os.PathLike | None) -> zenoh.Config:
+    """The file's config, or a ``mode`` one with scouting off on the loopback endpoint;
+    explicit ``endpoints`` set ``key`` (``listen`` or ``connect``) in either case."""
     conf, from_file = _base(config_file)
-    eps = _endpoints(listen)
+    eps = _endpoints(endpoints)
     if not from_file:
-        conf.insert_json5("mode", '"peer"')
+        conf.insert_json5("mode", json.dumps(mode))
         conf.insert_json5("scouting/multicast/enabled", "false")
         eps = eps or [DEFAULT_ENDPOINT]
     if eps is not None:
-        conf.insert_json5("listen/endpoints", json.dumps(eps))
+        conf.insert_json5(f"{key}/endpoints", json.dumps(eps))
     return conf
+
+
+def server_config(listen: str | Sequence[str] | None = None,
+                  config_file: str | os.PathLike | None = None) -> zenoh.Config:
+    """A peer config: ``listen`` (default loopback only) and scouting off, or the file's."""
+    return _config("peer", "listen", listen, config_file)
 
 
 def client_config(connect: str | Sequence[str] | None = None,
                   config_file: str | os.PathLike | None = None) -> zenoh.Config:
     """A client config that connects to ``connect`` (default the loopback server)."""
-    conf, from_file = _base(config_file)
-    eps = _endpoints(connect)
-    if not from_file:
-        conf.insert_json5("mode", '"client"')
-        conf.insert_json5("scouting/multicast/enabled", "false")
-        eps = eps or [DEFAULT_ENDPOINT]
-    if eps is not None:
-        conf.insert_json5("connect/endpoints", json.dumps(eps))
-    return conf
+    return _config("client", "connect", connect, config_file)
 
 
 def open_session(conf: zenoh.Config) -> zenoh.Session:
