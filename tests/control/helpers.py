@@ -23,16 +23,21 @@ def perturb_targets(ctrl, model, rng: np.random.Generator) -> None:
         ctrl.get_task(hand).set_desired(model.position(hand) + rng.normal(scale=0.05, size=3))
 
 
-def friction_violation(result, ctrl) -> float:
-    """Largest violation of the true cone |f_t| <= mu f_n over all active contact points."""
-    worst = 0.0
+def _cone_parts(result, ctrl):
+    """``(contact, forces, normal parts, tangential norms)`` of every active contact."""
     for contact in ctrl.contacts():
         if not contact.active:
             continue
         f = result.contact_forces[contact.name]
         n = contact.normal()
         fn = f @ n
-        ft = np.linalg.norm(f - np.outer(fn, n), axis=1)
+        yield contact, f, fn, np.linalg.norm(f - np.outer(fn, n), axis=1)
+
+
+def friction_violation(result, ctrl) -> float:
+    """Largest violation of the true cone |f_t| <= mu f_n over all active contact points."""
+    worst = 0.0
+    for contact, _f, fn, ft in _cone_parts(result, ctrl):
         worst = max(worst, float(np.max(ft - contact.mu * fn)))
         worst = max(worst, float(np.max(contact.min_normal_force - fn)))
     return worst
@@ -83,13 +88,7 @@ def hard_violations(result, ctrl) -> dict[str, float]:
         scale = 1.0 + np.abs(hard.A) @ np.abs(result.dv) + np.abs(hard.r)
         out["no_motion"] = float(np.max(np.abs(acc) / scale))
     worst = 0.0
-    for contact in ctrl.contacts():
-        if not contact.active:
-            continue
-        f = result.contact_forces[contact.name]
-        n = contact.normal()
-        fn = f @ n
-        ft = np.linalg.norm(f - np.outer(fn, n), axis=1)
+    for contact, f, fn, ft in _cone_parts(result, ctrl):
         scale = 1.0 + (1.0 + contact.mu) * np.abs(f).sum(axis=1)  # the terms of the rows
         worst = max(worst, float(np.max((ft - contact.mu * fn) / scale)),
                     float(np.max((contact.min_normal_force - fn) / scale)))
