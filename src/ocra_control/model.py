@@ -41,6 +41,7 @@ from ocra_utils import (
     ShapeError,
     UnknownFrameError,
     UnknownJointError,
+    as_scalar,
     as_vector,
 )
 
@@ -264,7 +265,7 @@ class RobotModel:
         """Index of an actuated joint in ``tau`` (0..na-1); its velocity index is this + nb."""
         try:
             return self._joint_index[joint]
-        except KeyError:
+        except (KeyError, TypeError):  # TypeError: an unhashable value is no joint name
             raise UnknownJointError(joint, self.joint_names, f"in robot {self.name!r}") from None
 
     @property
@@ -274,7 +275,7 @@ class RobotModel:
 
     def frame_id(self, frame: str) -> int:
         """Pinocchio id of a frame; unknown names raise :class:`UnknownFrameError`."""
-        if not isinstance(frame, str) or not self.model.existFrame(frame):
+        if not isinstance(frame, str) or not _exists(self.model, frame):
             raise UnknownFrameError(str(frame), self.frame_names, f"in robot {self.name!r}")
         return self.model.getFrameId(frame)
 
@@ -288,6 +289,7 @@ class RobotModel:
 
         ``tau_max`` itself is read-only: limits change through this method only.
         """
+        tau_max = as_scalar(tau_max, f"torque limit of {joint!r:.60}", allow_inf=True)
         if not tau_max > 0:
             raise InvalidValueError(f"torque limit of {joint!r}: expected > 0, got {tau_max}")
         i = self.joint_index(joint)
@@ -319,12 +321,16 @@ class RobotModel:
 
     def set_velocity_limit(self, joint: str, v_max: float) -> None:
         """Symmetric velocity limit ``|v| <= v_max`` for one joint."""
+        v_max = as_scalar(v_max, f"velocity limit of {joint!r:.60}", allow_inf=True)
         if not v_max > 0:
             raise InvalidValueError(f"velocity limit of {joint!r}: expected > 0, got {v_max}")
         self.v_max[self.joint_index(joint)] = float(v_max)
 
     def set_position_limits(self, joint: str, q_min: float, q_max: float) -> None:
         """Position range ``q_min <= q <= q_max`` of one joint."""
+        what = f"position limits of {joint!r:.60}"
+        q_min = as_scalar(q_min, f"{what}: q_min", allow_inf=True)
+        q_max = as_scalar(q_max, f"{what}: q_max", allow_inf=True)
         if not q_min < q_max:
             raise InvalidValueError(
                 f"position limits of {joint!r}: expected q_min < q_max, got {q_min}, {q_max}"
@@ -335,7 +341,7 @@ class RobotModel:
     # ------------------------------------------------------------------ per-cycle update
     def track_frame(self, frame: str) -> _FrameCache:
         """Ask :meth:`update` to compute this frame's quantities every cycle; returns its cache."""
-        cache = self._frames.get(frame)
+        cache = self._frames.get(frame) if isinstance(frame, str) else None
         if cache is None:
             cache = _FrameCache(frame, self.frame_id(frame), self.nv)
             self._frames[frame] = cache
@@ -450,7 +456,7 @@ class RobotModel:
 
     # ------------------------------------------------------------------ accessors
     def _cache(self, frame: str) -> _FrameCache:
-        cache = self._frames.get(frame)
+        cache = self._frames.get(frame) if isinstance(frame, str) else None
         if cache is None:
             cache = self.track_frame(frame)
         if not self.updated:
@@ -501,7 +507,12 @@ class RobotModel:
         return self._gravity
 
     def actuated(self, vector_nv: np.ndarray) -> np.ndarray:
-        """The actuated part (last na entries) of a velocity-sized vector."""
+        """The actuated part (last na entries) of a velocity-sized vector (a view)."""
+        if not (isinstance(vector_nv, np.ndarray) and vector_nv.ndim >= 1
+                and vector_nv.shape[0] == self.nv):
+            got = (f"shape {vector_nv.shape}" if isinstance(vector_nv, np.ndarray)
+                   else type(vector_nv).__name__)
+            raise ShapeError(f"actuated: expected an array of {self.nv} rows (nv), got {got}")
         return vector_nv[self._base_dofs:]
 
     def joint_positions(self) -> np.ndarray:
@@ -547,6 +558,9 @@ class RobotModel:
 
     def contact_corners(self, frame: str) -> np.ndarray | None:
         """The corners [m] of the contact surface attached to ``frame``, or ``None``."""
+        if not isinstance(frame, str):
+            raise InvalidValueError(f"contact_corners: expected a frame name, got "
+                                    f"{type(frame).__name__}")
         for surface in self.contact_surfaces.values():
             if surface.frame == frame:
                 return surface.corners
@@ -571,6 +585,13 @@ class RobotModel:
     def __repr__(self) -> str:
         base = "floating" if self.floating_base else "fixed"
         return f"RobotModel({self.name!r}, {base} base, nq={self.nq}, nv={self.nv}, na={self.na})"
+
+
+def _exists(model: pin.Model, frame: str) -> bool:
+    try:
+        return bool(model.existFrame(frame))
+    except UnicodeError:  # a lone surrogate is no frame name (and not UTF-8)
+        return False
 
 
 @njit(cache=True)

@@ -6,7 +6,14 @@ rotation helpers of :mod:`.conversions` other than the quaternion orders are dep
 (Pinocchio and scipy have them).
 """
 
-from .arrays import as_floats, as_matrix, as_vector, broadcast_vector, check_nonnegative
+from .arrays import (
+    as_floats,
+    as_matrix,
+    as_scalar,
+    as_vector,
+    broadcast_vector,
+    check_nonnegative,
+)
 from .conversions import (
     matrix_to_pose,
     matrix_to_quat,
@@ -60,6 +67,7 @@ __all__ = [
     "UnknownTaskError",
     "as_floats",
     "as_matrix",
+    "as_scalar",
     "as_vector",
     "broadcast_vector",
     "check_nonnegative",

@@ -14,7 +14,7 @@ import numpy.typing as npt
 
 from .errors import InvalidValueError, ShapeError
 
-__all__ = ["as_matrix", "as_vector", "broadcast_vector", "check_nonnegative"]
+__all__ = ["as_matrix", "as_scalar", "as_vector", "broadcast_vector", "check_nonnegative"]
 
 
 def as_vector(
@@ -37,6 +37,19 @@ def as_vector(
         bad = np.flatnonzero(~np.isfinite(arr))[:5].tolist()
         raise InvalidValueError(f"{name}: expected finite values, got NaN/inf at indices {bad}")
     return arr
+
+
+def as_scalar(value: object, name: str, *, allow_inf: bool = False) -> float:
+    """``value`` as one float (a Python or numpy real number, not a bool, a string or an
+    array); NaN always refused, infinities only with ``allow_inf``."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
+                                                                      np.floating)):
+        raise InvalidValueError(f"{name}: expected a number, got {value!r:.80}")
+    x = float(value)
+    if math.isnan(x) or (math.isinf(x) and not allow_inf):
+        raise InvalidValueError(f"{name}: expected a {'non-NaN' if allow_inf else 'finite'} "
+                                f"number, got {x}")
+    return x
 
 
 def _floats(value: npt.ArrayLike, expected: str) -> np.ndarray:

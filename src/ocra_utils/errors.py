@@ -80,8 +80,12 @@ class UnknownNameError(OcraError, KeyError):
 
     def __init__(self, name: str, candidates: Iterable[str] = (), context: str = "") -> None:
         self.name = name
-        self.suggestions = close_matches(name, candidates)
-        msg = f"unknown {self.kind} {name!r}"
+        if isinstance(name, str):
+            self.suggestions = close_matches(name, candidates)
+            msg = f"unknown {self.kind} {name!r}"
+        else:  # no name at all: say what came, suggest nothing
+            self.suggestions = []
+            msg = f"unknown {self.kind}: got a {type(name).__name__}, not a name"
         if context:
             msg += f" {context}"
         if self.suggestions:

@@ -84,6 +84,13 @@ class ConstraintContext:
         return self.n_forces
 
 
+def check_context(context: object, who: str) -> None:
+    """The built-in constraints evaluate on a :class:`ConstraintContext` only."""
+    if not isinstance(context, ConstraintContext):
+        raise InvalidValueError(f"{who}: expected a ConstraintContext (the controller passes "
+                                f"its own), got {type(context).__name__}")
+
+
 class Constraint(abc.ABC):  # noqa: B024 - abstract through its two families
     """A hard constraint over one block of the QP's unknowns (see the module docstring).
 

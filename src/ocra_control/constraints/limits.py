@@ -37,7 +37,7 @@ from numba import njit
 
 from ocra_utils import InvalidValueError
 
-from .base import BoundConstraint, Bounds, ConstraintContext
+from .base import BoundConstraint, Bounds, ConstraintContext, check_context
 
 __all__ = ["JointLimits", "JointVelocityLimits", "TorqueLimits", "clip_torques"]
 
@@ -59,6 +59,7 @@ class TorqueLimits(BoundConstraint):
 
     def bounds(self, context: ConstraintContext) -> Bounds | None:
         """``(-tau_max, tau_max)`` [Nm], or ``None`` when no joint has a finite limit."""
+        check_context(context, self.name)
         model = context.model
         if not model.has_torque_limits:
             return None
@@ -98,6 +99,7 @@ class _AccelerationBound(BoundConstraint):
     _upper = np.zeros(0)
 
     def bind(self, context: ConstraintContext) -> None:
+        check_context(context, self.name)
         na = context.model.na
         if self._lower.shape != (na,):
             self._lower = np.zeros(na)
@@ -105,6 +107,7 @@ class _AccelerationBound(BoundConstraint):
 
     def _evaluate(self, context: ConstraintContext, position: bool, velocity: bool,
                   h: float, hv: float | None) -> Bounds:
+        check_context(context, self.name)
         model = context.model
         if self._lower.shape != (model.na,):
             self.bind(context)
@@ -160,6 +163,7 @@ class JointVelocityLimits(_AccelerationBound):
 
     def bounds(self, context: ConstraintContext) -> Bounds | None:
         """``((-v_max - v) / h_v, (v_max - v) / h_v)`` on the actuated accelerations."""
+        check_context(context, self.name)
         merged = self._merged_into
         if merged is not None and merged.enabled and merged.velocity is self:
             return None  # evaluated with the position limits
@@ -191,6 +195,9 @@ class JointLimits(_AccelerationBound):
 
     def merge(self, velocity: JointVelocityLimits | None) -> None:
         """Evaluate ``velocity`` together with these limits (``None``: on their own)."""
+        if velocity is not None and not isinstance(velocity, JointVelocityLimits):
+            raise InvalidValueError(f"{self.name}.merge: expected JointVelocityLimits or None, "
+                                    f"got {type(velocity).__name__}")
         if self.velocity is not None and self.velocity._merged_into is self:
             self.velocity._merged_into = None
         self.velocity = velocity

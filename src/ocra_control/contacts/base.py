@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 import numpy.typing as npt
 
-from ocra_utils import InvalidValueError
+from ocra_utils import InvalidValueError, ModelError, ShapeError
 
 from ..tasks.base import MotionTask, Task
 
@@ -145,6 +145,17 @@ class Contact(Task):
         self, Jc: np.ndarray, F: np.ndarray, lower: np.ndarray, upper: np.ndarray
     ) -> None:
         """Use views of a controller's stacked contact arrays for ``Jc`` and friction rows."""
+        n, model = getattr(self, "n_points", None), self.motion.model
+        if n is None or model is None:
+            raise ModelError(f"contact {self.name!r} is not bound to a model yet (add it first)")
+        nv = model.nv
+        for what, a, shape in (("Jc", Jc, (3 * n, nv)), ("F", F, (5 * n, 3 * n)),
+                               ("lower", lower, (5 * n,)), ("upper", upper, (5 * n,))):
+            if not isinstance(a, np.ndarray) or a.dtype != np.float64 or a.shape != shape:
+                got = (f"{a.dtype} array of shape {a.shape}" if isinstance(a, np.ndarray)
+                       else type(a).__name__)
+                raise ShapeError(f"contact {self.name!r}: storage {what} expected a float64 "
+                                 f"array of shape {shape}, got {got}")
         self.Jc, self.F, self.F_lower, self.F_upper = Jc, F, lower, upper
         F[:] = 0.0
         self._write_force_bounds()
@@ -254,7 +265,16 @@ class Contact(Task):
         """Total wrench at the frame origin, world-aligned ``[f; tau]`` [N, Nm], of the point
         forces ``force`` (``(n_points, 3)`` or ``(3 n_points,)``, e.g.
         ``result.contact_forces[name]``)."""
-        f = np.asarray(force, dtype=float).reshape(-1, 3)
+        n = len(self.point_offsets())
+        try:
+            f = np.asarray(force, dtype=float)
+        except (TypeError, ValueError):
+            raise ShapeError(f"contact {self.name!r}: wrench expected point forces of shape "
+                             f"({n}, 3) or ({3 * n},), got {type(force).__name__}") from None
+        if f.size != 3 * n or f.shape not in ((n, 3), (3 * n,)):
+            raise ShapeError(f"contact {self.name!r}: wrench expected point forces of shape "
+                             f"({n}, 3) or ({3 * n},), got shape {f.shape}")
+        f = f.reshape(n, 3)
         r = self.point_offsets() @ self.contact_rotation().T
         return np.concatenate([f.sum(axis=0), np.cross(r, f).sum(axis=0)])
 

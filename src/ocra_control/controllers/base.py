@@ -92,6 +92,12 @@ def _number(value: Any, name: str) -> float:
     return out
 
 
+def _check_assembler(asm: Any) -> None:
+    if not isinstance(asm, QPAssembler):
+        raise InvalidValueError("expected a QPAssembler (controller.new_assembler()), got "
+                                f"{type(asm).__name__}")
+
+
 def _limit(value: Any, kind: type, name: str) -> Any:
     if not isinstance(value, kind):
         raise InvalidValueError(f"{name}: expected a {kind.__name__}, got {value!r}")
@@ -262,7 +268,7 @@ class WholeBodyController(abc.ABC):
         limits are switched off instead: ``controller.joint_limits.enabled = False``)."""
         constraint = self._user_constraints.pop(name, None) if type(name) is str else None
         if constraint is None:
-            if name in self.constraints:
+            if type(name) is str and name in self.constraints:
                 raise InvalidValueError(f"{name!r} is a built-in limit: switch it off "
                                         f"(.enabled = False) instead of removing it")
             raise UnknownNameError(str(name), self._user_constraints, "(constraints)")
@@ -419,6 +425,9 @@ class WholeBodyController(abc.ABC):
 
     def add_tasks(self, tasks: Iterable[Task]) -> list[Task]:
         """Add several tasks atomically: if one fails, none is added."""
+        if isinstance(tasks, (str, bytes)) or not isinstance(tasks, Iterable):
+            raise InvalidValueError(f"add_tasks: expected an iterable of tasks, got "
+                                    f"{type(tasks).__name__}")
         tasks = list(tasks)
         seen: set[str] = set()
         for t in tasks:
@@ -460,7 +469,7 @@ class WholeBodyController(abc.ABC):
 
     def has_task(self, name: str) -> bool:
         """Whether a task called ``name`` exists."""
-        return name in self._tasks
+        return isinstance(name, str) and name in self._tasks
 
     @property
     def tasks(self) -> dict[str, Task]:
@@ -588,6 +597,7 @@ class WholeBodyController(abc.ABC):
         """Add every hard constraint of the current cycle to ``asm`` (after ``begin``):
         the dynamics, the hard contacts, the friction pyramids, then every enabled
         :class:`~ocra_control.constraints.Constraint` (limits and the user's)."""
+        _check_assembler(asm)
         maps = self.maps
         maps.add_dynamics(asm, self.model, self._Jc)
         if self._hard.size:
@@ -612,6 +622,11 @@ class WholeBodyController(abc.ABC):
         regularize: bool = True,
     ) -> None:
         """Add the least-squares terms of ``stacks`` (and the regularisation) to ``asm``."""
+        _check_assembler(asm)
+        if not (isinstance(stacks, tuple) and len(stacks) == 3
+                and all(isinstance(st, RowStack) for st in stacks)):
+            raise InvalidValueError("assemble_costs: expected stacks, a tuple of 3 RowStack "
+                                    f"(dv, tau, f), got {type(stacks).__name__}")
         maps = self.maps
         reg = self.regularization
         motion, torque, force = stacks

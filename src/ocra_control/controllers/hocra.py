@@ -43,6 +43,7 @@ from ocra_optim.prioritization import (
     PrioritizedSolution,
 )
 from ocra_optim.prioritization.base import CascadeStrategy, gather
+from ocra_utils import InvalidValueError
 
 from ..model import RobotModel
 from ..tasks.base import Task
@@ -145,6 +146,8 @@ class CascadeController(TransitionsMixin, WholeBodyController):
 
     @fast_path.setter
     def fast_path(self, value: bool) -> None:
+        if not isinstance(value, (bool, np.bool_)):
+            raise InvalidValueError(f"fast_path: expected True or False, got {value!r:.80}")
         self._fast_path = bool(value)
         for strategy in self._strategies:
             strategy.fast_path = self._fast_path

@@ -25,7 +25,7 @@ Changes at run time (time advances by ``dt`` per :meth:`compute`):
 
 from __future__ import annotations
 
-from collections.abc import Callable, Hashable
+from collections.abc import Callable, Hashable, Iterable
 from typing import Any
 
 import numpy as np
@@ -121,6 +121,10 @@ class HybridController(CascadeController):
         """``(names, alpha)``: the coefficients between ``names`` (default: every task) in
         priority order."""
         order = self._sync_order()
+        if names is not None and (isinstance(names, str) or not isinstance(names, Iterable)
+                                  or not all(isinstance(n, str) for n in names)):
+            raise InvalidValueError(f"priority_matrix: expected a list of task names or None, "
+                                    f"got {names!r:.80}")
         chosen = order if names is None else [n for n in order if n in set(names)]
         return chosen, self._matrix(chosen, self._overrides, self._default)
 

@@ -32,7 +32,7 @@ import abc
 import math
 import weakref
 from collections.abc import Callable
-from typing import TYPE_CHECKING, ClassVar
+from typing import ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -40,10 +40,26 @@ from numba import njit
 
 from ocra_utils import InvalidValueError, ModelError, ShapeError, as_vector, broadcast_vector
 
-if TYPE_CHECKING:
-    from ..model import RobotModel
+from ..model import RobotModel
 
 __all__ = ["MotionTask", "Task", "check_gain"]
+
+
+def _check_model(model: object, task: str) -> None:
+    """A task binds to a :class:`~ocra_control.RobotModel` only."""
+    if not isinstance(model, RobotModel):
+        raise InvalidValueError(f"task {task!r}: expected a RobotModel, got "
+                                f"{type(model).__name__}")
+
+
+def _check_storage(task: str, arrays: tuple, shapes: tuple) -> None:
+    """Storage handed to a task: float arrays of the shapes its rows need."""
+    for name, a, shape in zip(("A", "r", "w"), arrays, shapes, strict=True):
+        if not isinstance(a, np.ndarray) or a.dtype != np.float64 or a.shape != shape:
+            got = (f"{a.dtype} array of shape {a.shape}" if isinstance(a, np.ndarray)
+                   else type(a).__name__)
+            raise ShapeError(f"task {task!r}: storage {name} expected a float64 array of "
+                             f"shape {shape}, got {got}")
 
 
 def check_gain(value: float | npt.ArrayLike, name: str, task: str) -> float | np.ndarray:
@@ -108,11 +124,13 @@ class Task(abc.ABC):
 
     def block_size(self, model: RobotModel) -> int:
         """Number of columns of ``A`` (the size of the task's block)."""
+        _check_model(model, self.name)
         return model.nv if self.block == "dv" else model.na
 
     # ------------------------------------------------------------------ binding
     def bind(self, model: RobotModel) -> None:
         """Attach to ``model`` (resolving names; raises typed errors) and allocate rows."""
+        _check_model(model, self.name)
         dim = self._bind(model)
         self.model = model
         self.dim = dim
@@ -144,6 +162,9 @@ class Task(abc.ABC):
     def attach(self, A: np.ndarray, r: np.ndarray, w: np.ndarray) -> None:
         """Use ``A`` (``dim x block columns``), ``r``, ``w`` (``dim``) as storage: views of a
         controller's stacked arrays, written in place by :meth:`update`, never rebound."""
+        model = self._require_model()
+        _check_storage(self.name, (A, r, w), ((self.dim, self.block_size(model)), (self.dim,),
+                                             (self.dim,)))
         A[:] = self.A if self.A.shape == A.shape else 0.0
         self.A, self.r, self.w = A, r, w
         self.w[:] = broadcast_vector(self._weight_spec, self.dim, f"task {self.name!r}: weight")
@@ -204,12 +225,15 @@ class Task(abc.ABC):
 
     def add_listener(self, callback: Callable[[Task, str], None]) -> None:
         """Call ``callback(task, what)`` when the level, activity or structure changes."""
+        if not callable(callback):
+            raise InvalidValueError(f"task {self.name!r}: add_listener expected a callable "
+                                    f"callback(task, what), got {type(callback).__name__}")
         self._listeners.append(callback)
 
     def remove_listener(self, callback: Callable[[Task, str], None]) -> None:
-        """Stop calling ``callback``."""
-        if callback in self._listeners:
-            self._listeners.remove(callback)
+        """Stop calling ``callback`` (the same object given to :meth:`add_listener`; one that
+        was never added is ignored)."""
+        self._listeners = [cb for cb in self._listeners if cb is not callback]
 
     def _notify(self, what: str) -> None:
         for cb in list(self._listeners):
