@@ -44,7 +44,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ocra_control import RobotModel
-from ocra_utils import InvalidValueError, ShapeError, UnknownNameError
+from ocra_utils import InvalidValueError, ShapeError, UnknownNameError, as_floats, as_scalar
 
 from .mjstate import StateMap
 from .model import DEFAULT_VARIANT, SOLE_FRAMES, load_model
@@ -148,7 +148,7 @@ class ICubSim:
         Torques beyond ``tau_max`` are clipped by MuJoCo's control range; a non-finite
         torque raises :class:`~ocra_utils.InvalidValueError` before anything moves.
         """
-        tau = np.asarray(tau, dtype=float)
+        tau = as_floats(tau, "tau")
         if tau.shape != self._tau_shape:
             raise ShapeError(f"tau: expected shape {self._tau_shape}, got {tau.shape}")
         if not math.isfinite(tau.sum()):  # any NaN or inf makes the sum non-finite
@@ -218,10 +218,11 @@ class ICubSim:
         add up. Unknown bodies raise :class:`~ocra_utils.UnknownNameError`.
         """
         bid = self._body(body)
-        f = np.asarray(force, dtype=float)
+        f = as_floats(force, "force")
         if f.shape != (3,) or not np.all(np.isfinite(f)):
-            raise ShapeError(f"force: expected 3 finite components [N], got {force!r}")
-        if not (math.isfinite(duration) and duration > 0.0):
+            raise ShapeError(f"force: expected 3 finite components [N], got {force!r:.80}")
+        duration = as_scalar(duration, "duration")
+        if not duration > 0.0:
             raise InvalidValueError(f"duration: expected a finite time > 0 [s], got {duration}")
         start = self.time
         self._pushes.append((bid, f.copy(), start, start + round(duration / self.dt) * self.dt))
@@ -238,7 +239,7 @@ class ICubSim:
     def _body(self, body: str) -> int:
         try:
             return self._body_ids[body]
-        except KeyError:
+        except (KeyError, TypeError):  # TypeError: unhashable, so no body name
             raise UnknownNameError(body, self._body_ids, "among the MuJoCo bodies") from None
 
     # ------------------------------------------------------------------ start state

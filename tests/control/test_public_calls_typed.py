@@ -187,3 +187,12 @@ def test_random_public_calls_raise_only_typed_errors_and_never_stop_the_loop(icu
         assert np.all(np.isfinite(result.tau))
         assert np.all(np.abs(result.tau) <= icub.tau_max * (1 + 1e-12))
     assert not untyped, untyped
+
+
+def test_a_trajectory_asked_whether_a_non_time_is_finished_says_so():
+    from ocra_control import MinimumJerkTrajectory
+
+    traj = MinimumJerkTrajectory([np.zeros(3), np.ones(3)], times=[0.0, 1.0])
+    with pytest.raises(InvalidValueError, match="expected a time"):
+        traj.is_finished("chest")
+    assert traj.is_finished(1.0) and not traj.is_finished(0.5)

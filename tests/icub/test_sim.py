@@ -8,7 +8,7 @@ import pytest
 
 from ocra_control import RobotInterface
 from ocra_icub import ICubSim, load_model
-from ocra_utils import InvalidValueError, ShapeError, UnknownNameError
+from ocra_utils import InvalidValueError, OcraError, ShapeError, UnknownNameError
 
 G = 9.81
 
@@ -165,3 +165,19 @@ def test_the_simulation_page_example_runs(capsys):
     wrench = np.array(capsys.readouterr().out.strip("[] \n").split(), dtype=float)
     weight = namespace["sim"].mjmodel.body_mass.sum() * G
     assert wrench.shape == (6,) and 0.3 * weight < wrench[2] < 0.7 * weight
+
+
+@pytest.mark.parametrize("call", [
+    lambda s: s.step("chest"),
+    lambda s: s.step({}),
+    lambda s: s.push(np.zeros((2, 3)), [1.0, 0.0, 0.0], 0.1),
+    lambda s: s.push("chest", "x", 0.1),
+    lambda s: s.push("chest", [1.0, 0.0, 0.0], "0.1"),
+    lambda s: s.body_position({"a": 1}),
+])
+def test_wrong_arguments_raise_typed_errors_and_change_nothing(sim, call):
+    before = sim.state()
+    with pytest.raises(OcraError):
+        call(sim)
+    after = sim.state()
+    assert all(np.array_equal(a, b) for a, b in zip(before, after, strict=True))

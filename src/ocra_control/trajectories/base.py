@@ -98,8 +98,8 @@ class Trajectory(ABC):
         return self.end_time - self.start_time
 
     def is_finished(self, t: float) -> bool:
-        """Whether ``t`` is at or after the end of the motion."""
-        return t >= self.end_time
+        """Whether ``t`` [s] is at or after the end of the motion."""
+        return _check_time(t) >= self.end_time
 
     @abstractmethod
     def sample(self, t: float) -> TrajectorySample:
