@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import itertools
+import math
 import os
 import threading
 import time
@@ -189,7 +190,7 @@ class ControllerClient:
 
     def raw_request(self, key: str, payload: bytes, timeout: float | None = None) -> bytes:
         """Send ``payload`` to a queryable and return the first reply's bytes."""
-        t = self.request_timeout if timeout is None else timeout
+        t = self.request_timeout if timeout is None else _seconds(timeout, "timeout")
         querier = self._querier(key, t)
         for reply in querier.get(payload=payload):
             if reply.ok is not None:
@@ -245,6 +246,9 @@ class ControllerClient:
 
     def add_tasks(self, taskset: str | os.PathLike) -> list[str]:
         """Add a task set (XML text, or a path to a file read here), all or nothing."""
+        if not isinstance(taskset, (str, os.PathLike)):
+            raise InvalidValueError(f"add_tasks: expected XML text or a path, got "
+                                    f"{type(taskset).__name__}")
         text = os.fspath(taskset)
         if not text.lstrip().startswith("<"):
             path = Path(text)
@@ -283,6 +287,9 @@ class ControllerClient:
         """A local ``RobotModel`` like the server's, to compute kinematics from published
         states: ``loader(model_info)`` if given (e.g. ``ocra_icub.load_model``'s variant),
         else from the server's URDF path when this machine can read it."""
+        if loader is not None and not callable(loader):
+            raise InvalidValueError(f"build_model: expected loader(model_info) callable, got "
+                                    f"{type(loader).__name__}")
         info = self.model_info()
         if loader is not None:
             return loader(info)
@@ -300,7 +307,10 @@ class ControllerClient:
                     ) -> wire.RobotStateFrame:
         """The latest robot state publication (waits up to ``timeout`` for one, or for one
         of a cycle after ``newer_than``)."""
-        end = time.monotonic() + timeout
+        end = time.monotonic() + _seconds(timeout, "timeout", zero=True)
+        if newer_than is not None and (isinstance(newer_than, bool)
+                                       or not isinstance(newer_than, int)):
+            raise InvalidValueError(f"newer_than: expected a cycle number, got {newer_than!r:.60}")
         with self._state_lock:
             while (self._robot is None
                    or (newer_than is not None and self._robot.cycle <= newer_than)):
@@ -313,6 +323,7 @@ class ControllerClient:
 
     def task_state(self, name: str) -> wire.TaskStateFrame | None:
         """The latest published state of a task (``None`` before the first)."""
+        wire.check_name(name, "task")
         with self._state_lock:
             return self._task_states.get(name)
 
@@ -438,6 +449,16 @@ class TaskConnection:
             with contextlib.suppress(Exception):
                 self._pub.undeclare()
             self._pub = None
+
+
+def _seconds(value: Any, what: str, zero: bool = False) -> float:
+    """A time [s]: a finite number > 0 (>= 0 with ``zero``)."""
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) \
+        and math.isfinite(value) and (value >= 0 if zero else value > 0)
+    if not ok:
+        raise InvalidValueError(f"{what}: expected a time in seconds "
+                                f"({'>=' if zero else '>'} 0), got {value!r:.60}")
+    return float(value)
 
 
 def _plain(value: Any) -> Any:

@@ -166,10 +166,18 @@ def _reject_constant(name: str) -> Any:
 
 def encode_request(op: str, args: dict[str, Any] | None = None, *, rid: int | None = None) -> bytes:
     """``{"v": 1, "op": op, "args": {...}, "id": rid}`` as UTF-8 JSON."""
+    if not isinstance(op, str) or not op:
+        raise ProtocolError(f"op: expected a request name (a string), got {op!r:.80}")
+    if args is not None and not isinstance(args, dict):
+        raise ProtocolError(f"args: expected a dict, got {type(args).__name__}")
     msg: dict[str, Any] = {"v": PROTOCOL_VERSION, "op": op, "args": _finite_json(args or {})}
     if rid is not None:
         msg["id"] = rid
-    return json.dumps(msg, separators=(",", ":"), allow_nan=False).encode()
+    try:
+        return json.dumps(msg, separators=(",", ":"), allow_nan=False).encode()
+    except (TypeError, ValueError, RecursionError) as exc:  # bytes, objects, surrogates...
+        raise ProtocolError(f"request {op!r}: its arguments are not JSON ({exc}); expected "
+                            "numbers, strings, booleans, None, lists and dicts") from None
 
 
 def decode_request(payload: bytes) -> tuple[str, dict[str, Any], Any]:
@@ -284,17 +292,28 @@ def encode_reference(form: str, position: Any, velocity: Any = None, acceleratio
     code = FORM_CODES.get(form)
     if code is None:
         raise ProtocolError(f"form {form!r}: expected one of {sorted(FORM_CODES)}")
-    parts = [np.ascontiguousarray(position, dtype="<f8").ravel()]
+    parts = [_float64(position, "value")]
     flags = 0
     if velocity is not None:
         flags |= FLAG_VELOCITY
-        parts.append(np.ascontiguousarray(velocity, dtype="<f8").ravel())
+        parts.append(_float64(velocity, "velocity"))
     if acceleration is not None:
         flags |= FLAG_ACCELERATION
-        parts.append(np.ascontiguousarray(acceleration, dtype="<f8").ravel())
-    head = REF_HEADER.pack(REF_MAGIC, PROTOCOL_VERSION, code, flags, 0, 0, seq & (2**64 - 1),
-                           float(stamp))
+        parts.append(_float64(acceleration, "acceleration"))
+    try:
+        head = REF_HEADER.pack(REF_MAGIC, PROTOCOL_VERSION, code, flags, 0, 0,
+                               int(seq) & (2**64 - 1), float(stamp))
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise ProtocolError(f"reference header: {exc}; expected an integer seq and a time "
+                            "stamp [s]") from None
     return head + b"".join(p.tobytes() for p in parts)
+
+
+def _float64(value: Any, what: str) -> np.ndarray:
+    try:
+        return np.ascontiguousarray(value, dtype="<f8").ravel()
+    except (TypeError, ValueError) as exc:
+        raise ProtocolError(f"reference {what}: {exc}; expected numbers") from None
 
 
 def decode_reference(payload: bytes) -> Reference:

@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ocra_coms import wire
-from ocra_utils import ProtocolError
+from ocra_utils import InvalidValueError, ProtocolError
 
 
 def test_request_round_trip():
@@ -123,3 +123,30 @@ def test_random_bytes_only_ever_raise_protocol_errors(raw):
             decode(raw)
     with contextlib.suppress(ProtocolError):
         wire.decode_reference(b"OR\x01\x01\x00\x00\x00\x00" + raw)
+
+
+@pytest.mark.parametrize("args", [{"value": b"\x00"}, {"value": object()}, {"v": {1j}}])
+def test_a_request_whose_arguments_are_not_json_is_a_protocol_error(args):
+    with pytest.raises(ProtocolError, match="not JSON"):
+        wire.encode_request("set_desired", args)
+
+
+@pytest.mark.parametrize("call", [
+    lambda: wire.encode_request(3.0, {}),
+    lambda: wire.encode_request("status", [1, 2]),
+    lambda: wire.encode_reference("position", {"a": 1}),
+    lambda: wire.encode_reference("position", [0.0, 0.0, 0.0], velocity="fast"),
+    lambda: wire.encode_reference("position", [0.0, 0.0, 0.0], seq="x"),
+])
+def test_what_a_client_cannot_encode_is_a_protocol_error(call):
+    with pytest.raises(ProtocolError):
+        call()
+
+
+def test_client_side_times_are_checked():
+    from ocra_coms.client import _seconds
+
+    for bad in (np.zeros(3), "1", True, float("nan"), -1.0, 0.0):
+        with pytest.raises(InvalidValueError, match="timeout"):
+            _seconds(bad, "timeout")
+    assert _seconds(0, "timeout", zero=True) == 0.0
