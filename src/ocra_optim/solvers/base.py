@@ -60,6 +60,12 @@ ignores the others, so that a configuration can switch backends by name):
 ``verbose``
     let the backend print.
 
+A deadline (``solve(problem, deadline=t)``, ``t`` a :func:`time.perf_counter` time) bounds
+one call in wall time: a backend with a time limit of its own gets what is left of it
+(:meth:`QPSolver._limit_time`: DAQP's ``time_limit``, ProxQP's outer iterations), and the
+cold retry (below) starts only while time is left. The call itself always starts; a
+backend without a time limit (quadprog, the qpsolvers backends) runs to its end.
+
 Any other keyword is a backend-specific setting; each adapter says which it accepts and
 raises :class:`~ocra_utils.InvalidValueError` for one it does not know.
 """
@@ -239,8 +245,12 @@ class QPSolver(abc.ABC):
 
     # ------------------------------------------------------------------ public interface
 
-    def solve(self, problem: QPProblem) -> QPSolution:
-        """Solve ``problem``; never raises because the problem is numerically bad."""
+    def solve(self, problem: QPProblem, *, deadline: float | None = None) -> QPSolution:
+        """Solve ``problem``; never raises because the problem is numerically bad.
+
+        ``deadline``: a :func:`time.perf_counter` time the call should end by (see the
+        module documentation); ``None``: bounded by the iteration limits only.
+        """
         n = problem.n
         if self.check_inputs:
             found = screen_problem(problem)
@@ -251,7 +261,7 @@ class QPSolver(abc.ABC):
         solved = SolveStatus.SOLVED
         for attempt in range(2):
             warm = self._is_warm(problem)
-            outcome, spent = self._attempt(problem)
+            outcome, spent = self._attempt(problem, deadline)
             elapsed += spent
             x, status, iterations, message = outcome
             if status is solved:
@@ -278,6 +288,9 @@ class QPSolver(abc.ABC):
             self._drop_warm_start()
             if not (attempt == 0 and warm and self.retry_cold
                     and status in self._retry_statuses):
+                break
+            if deadline is not None and time.perf_counter() >= deadline:
+                message += "; no cold retry: the deadline has passed"
                 break
         return self._failure(n, status, message, iterations, elapsed)
 
@@ -329,6 +342,12 @@ class QPSolver(abc.ABC):
         """The status a backend exception stands for (default :attr:`SolveStatus.FAILED`)."""
         return SolveStatus.FAILED
 
+    def _limit_time(self, seconds: float | None) -> None:  # noqa: B027 - an optional hook
+        """Called after :meth:`_prepare`, right before every :meth:`_call`: the call may take
+        ``seconds`` (``<= 0`` when the deadline has passed already), or ``None``: no time
+        bound beyond the configured limits. Backends with a time limit of their own apply
+        it; the default does nothing (the backend runs to its end)."""
+
     # ------------------------------------------------------------------ helpers
 
     def _check_settings(self, known: Iterable[str]) -> None:
@@ -343,10 +362,12 @@ class QPSolver(abc.ABC):
                 f"check_inputs, retry_cold, verbose) or a backend setting: {expected}"
             )
 
-    def _attempt(self, problem: QPProblem) -> tuple[Outcome, float]:
+    def _attempt(self, problem: QPProblem, deadline: float | None = None
+                 ) -> tuple[Outcome, float]:
         spent = 0.0
         try:
             self._prepare(problem)
+            self._limit_time(None if deadline is None else deadline - time.perf_counter())
             start = time.perf_counter()
             try:
                 raw = self._call()

@@ -23,6 +23,12 @@ DAQP's). ``eps_rel`` has no counterpart. Any key of ``daqp.Model().settings`` (`
 ``eps_prox``, ``time_limit``...) is a backend setting. With the default ``eps_prox < 0`` DAQP
 regularises a semidefinite ``H`` itself.
 
+Deadline (``solve(problem, deadline=t)``): the call gets what is left until ``t`` as its
+``time_limit`` (at least :data:`MIN_TIME_LIMIT`; the smaller of the two when a
+``time_limit`` setting is given too), set on the workspace right before the call; DAQP
+then stops with exit flag -7 (:attr:`~SolveStatus.MAX_ITER`). A call without a deadline
+runs under the configured ``time_limit`` (DAQP's default 0: none).
+
 The objective of a solution is DAQP's own optimal cost (the same as ``problem.objective(x)``
 to rounding, one product fewer).
 
@@ -76,12 +82,15 @@ def _exit_status(flag: int) -> SolveStatus:
 
 _MAX_WORKSPACES = 8
 
+#: The smallest time limit a call with a deadline gets [s] (DAQP reads 0 as "no limit").
+MIN_TIME_LIMIT = 1e-6
+
 
 class _Workspace:
     """One ``daqp.Model`` and the buffers it reads, for one set of dimensions."""
 
     __slots__ = ("A", "A_eq", "A_in", "H", "bl", "bu", "f", "model", "nb", "sense",
-                 "setup_needed", "views")
+                 "setup_needed", "time_limit", "views")
 
     def __init__(self, key: tuple[int, int, int, bool], settings: dict[str, Any]) -> None:
         n, n_eq, n_in, bounded = key
@@ -103,6 +112,7 @@ class _Workspace:
         self.model = daqp.Model()
         if settings:
             self.model.settings = settings
+        self.time_limit = float(self.model.settings["time_limit"])  # the one in force
         self.setup_needed = True
 
 
@@ -129,6 +139,8 @@ class DaqpSolver(QPSolver):
         self._last_ws: _Workspace | None = None
         self._updates: dict[str, np.ndarray] = {}
         self._fval = math.nan
+        #: the configured time limit (0: none), what a call without a deadline runs under
+        self._time_limit = float(self._backend_settings.get("time_limit", 0.0))
 
     def reset(self) -> None:
         self._spaces.clear()
@@ -207,6 +219,22 @@ class DaqpSolver(QPSolver):
         if not self.warm_start:
             updates["sense"] = ws.sense  # DAQP copies it; ours stays all-inactive
         self._updates = updates
+
+    def _limit_time(self, seconds: float | None) -> None:
+        """The time limit of the coming call: what is left until the deadline, or the
+        configured one (see the module documentation)."""
+        ws = self._ws
+        if ws is None:
+            return
+        if seconds is None:
+            limit = self._time_limit
+        else:
+            limit = max(seconds, MIN_TIME_LIMIT)
+            if self._time_limit > 0.0:
+                limit = min(limit, self._time_limit)
+        if limit != ws.time_limit:
+            ws.model.settings = {"time_limit": limit}
+            ws.time_limit = limit
 
     def _call(self) -> Any:
         ws = self._ws

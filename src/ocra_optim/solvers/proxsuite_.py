@@ -42,6 +42,19 @@ problems (data scaled by 1e-2) infeasible, and now and then a problem warm-start
 solution of an unrelated one; true infeasibility of equalities is still certified in a few
 iterations.
 
+Deadline (``solve(problem, deadline=t)``): ProxQP has no time limit, so the call gets an
+outer-iteration limit instead, ``K = (left - u) / c`` (at least 1, at most ``max_iter``),
+``left`` the time until ``t``, ``u`` the cost of handing over the data (``init``/``update``)
+and ``c`` the cost of one outer iteration, both as this solver instance measured them
+(:attr:`ProxsuiteSolver.cost`). Both scale with ``N^2``, ``N = n + n_eq + n_in`` (dense
+factorisations and products), so they are kept per ``N^2``, which carries them across the
+sizes a working set goes through: the largest of the recent calls, decaying by
+:data:`COST_DECAY` per call (a slow call is remembered for some tens of calls); before the
+first call they are :data:`FIRST_COSTS` (the largest measured on the iCub's QPs). An outer
+iteration runs 1 to ``max_iter_in`` inner ones, so a call can still overshoot by what its
+outer iterations cost beyond the recent ones. A call stopped there ends
+``PROXQP_MAX_ITER_REACHED``.
+
 Statuses: ``PROXQP_SOLVED`` gives :attr:`SolveStatus.SOLVED`; ``PROXQP_PRIMAL_INFEASIBLE``
 and ``PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE`` (the closest feasible point of an infeasible
 problem) :attr:`~SolveStatus.INFEASIBLE`; ``PROXQP_MAX_ITER_REACHED``
@@ -51,6 +64,7 @@ problem) :attr:`~SolveStatus.INFEASIBLE`; ``PROXQP_MAX_ITER_REACHED``
 
 from __future__ import annotations
 
+import time
 from typing import Any, ClassVar
 
 import numpy as np
@@ -74,6 +88,10 @@ _STATUS = {
 _SETTING_NAMES = frozenset(k for k in dir(proxqp.Settings) if not k.startswith("_"))
 #: Backend settings that differ from ProxQP's defaults unless given (see the module doc).
 DEFAULT_SETTINGS = {"eps_primal_inf": 1e-8, "max_iter_in": 20}
+#: The measured costs (data hand-over, one outer iteration) decay by this factor per call.
+COST_DECAY = 0.9
+#: The costs assumed before the first call [s per N^2]: (hand-over, one outer iteration).
+FIRST_COSTS = (3e-8, 4e-8)
 
 
 class ProxsuiteSolver(QPSolver):
@@ -97,10 +115,37 @@ class ProxsuiteSolver(QPSolver):
         self._key: tuple[int, int, int, bool] | None = None
         self._args: dict[str, Any] = {}
         self._init_needed = True
+        self._iter_limit = self.max_iter  # the outer-iteration limit of the coming call
+        self._cost = FIRST_COSTS
 
     def reset(self) -> None:
         self._qp = None
         self._key = None
+
+    @property
+    def cost(self) -> tuple[float, float]:
+        """``(hand-over, one outer iteration)`` [s] for a problem of the last size: the
+        costs a deadline is turned into an iteration limit with (see the module
+        documentation)."""
+        size = self._size()
+        return self._cost[0] * size, self._cost[1] * size
+
+    def _size(self) -> float:
+        """``N^2`` of the current workspace (``N = n + n_eq + n_in``)."""
+        key = self._key
+        return float((key[0] + key[1] + key[2]) ** 2) if key is not None else 1.0
+
+    def _limit_time(self, seconds: float | None) -> None:
+        """The outer-iteration limit of the coming call (see the module documentation)."""
+        limit = self.max_iter
+        if seconds is not None:
+            over, per = self.cost
+            fits = (seconds - over) / per
+            if fits < limit:
+                limit = max(1, int(fits))
+        if limit != self._iter_limit:
+            self._qp.settings.max_iter = limit
+            self._iter_limit = limit
 
     def _is_warm(self, problem: QPProblem) -> bool:
         return self.warm_start and self._qp is not None and self._key == self._key_of(problem)
@@ -116,6 +161,7 @@ class ProxsuiteSolver(QPSolver):
         s.eps_abs = self.eps_abs
         s.eps_rel = self.eps_rel
         s.max_iter = self.max_iter
+        self._iter_limit = self.max_iter
         s.verbose = self.verbose
         s.initial_guess = (
             proxqp.WARM_START_WITH_PREVIOUS_RESULT
@@ -171,12 +217,21 @@ class ProxsuiteSolver(QPSolver):
 
     def _call(self) -> Any:
         qp = self._qp
+        t0 = time.perf_counter()
         if self._init_needed:
             qp.init(**self._args)
             self._init_needed = False
         else:
             qp.update(**self._args, update_preconditioner=self._update_preconditioner)
+        t1 = time.perf_counter()
         qp.solve()
+        t2 = time.perf_counter()
+        over, per = self._cost
+        size = self._size()
+        outer = qp.results.info.iter_ext
+        if outer > 0:
+            per = max((t2 - t1) / (outer * size), COST_DECAY * per)
+        self._cost = (max((t1 - t0) / size, COST_DECAY * over), per)
         return qp.results
 
     def _duals(self, problem: QPProblem) -> Duals:

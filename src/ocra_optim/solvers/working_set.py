@@ -34,6 +34,7 @@ solutions carry the duals of the whole problem (``y``, ``z``, ``z_box``).
 
 from __future__ import annotations
 
+import time
 import warnings
 from collections.abc import Callable
 from typing import Any, NoReturn
@@ -64,7 +65,7 @@ MAX_ROUNDS = 4
 def working_set_rounds(
     solve: Callable[[np.ndarray], QPSolution],
     violated: Callable[[QPSolution, np.ndarray], np.ndarray],
-    rows: np.ndarray, max_rounds: int = MAX_ROUNDS,
+    rows: np.ndarray, max_rounds: int = MAX_ROUNDS, deadline: float | None = None,
 ) -> tuple[QPSolution | None, np.ndarray, int, float, int]:
     """The working-set loop, the one used by :class:`WorkingSetSolver` and by every stage of
     the cascades (:class:`~ocra_optim.prioritization._engine.StageEngine`).
@@ -77,12 +78,21 @@ def working_set_rounds(
     ran out of iterations (its budget is spent: the caller gets that answer), or after
     ``max_rounds`` solves or a failed solve (the caller then solves the whole problem).
 
+    ``deadline`` (a :func:`time.perf_counter` time): no round after the first starts once
+    it has passed; the caller then gets a failed solution (:attr:`SolveStatus.MAX_ITER`,
+    "deadline passed ..."), or the failed solve itself, instead of ``None``: it must not
+    start the whole problem either. (``solve`` hands the deadline to the backend itself.)
+
     Returns ``(solution or None, rows, rounds, backend seconds, backend iterations)``;
-    ``None`` means "not settled: solve the whole problem".
+    ``None`` means "not settled, time left: solve the whole problem".
     """
     elapsed = 0.0
     iterations = 0
+    sol: QPSolution | None = None
+    rounds = 0
     for rounds in range(1, max_rounds + 1):
+        if sol is not None and deadline is not None and time.perf_counter() >= deadline:
+            return _out_of_time(sol, rounds - 1), rows, rounds - 1, elapsed, iterations
         sol = solve(rows)
         elapsed += sol.solve_time
         iterations += max(sol.iterations, 0)
@@ -96,7 +106,20 @@ def working_set_rounds(
         if not new.shape[0]:
             return sol, rows, rounds, elapsed, iterations
         rows = np.union1d(rows, new)
+    if sol is not None and deadline is not None and time.perf_counter() >= deadline:
+        return (sol if not sol.ok else _out_of_time(sol, rounds)), rows, rounds, elapsed, \
+            iterations
     return None, rows, max_rounds, elapsed, iterations
+
+
+def _out_of_time(last: QPSolution, rounds: int) -> QPSolution:
+    """The failed solution of a working-set loop stopped by its deadline."""
+    return QPSolution(
+        x=np.full(last.x.shape[0], np.nan), status=SolveStatus.MAX_ITER, iterations=-1,
+        solve_time=0.0,
+        message=(f"deadline passed after {rounds} working-set round{'s' * (rounds != 1)}, "
+                 "rows still violated"),
+    )
 
 
 class WorkingSetSolver(QPSolver):
@@ -185,8 +208,15 @@ class WorkingSetSolver(QPSolver):
         self.inner.reset()
 
     # ------------------------------------------------------------------ the solve
-    def solve(self, problem: QPProblem) -> QPSolution:
-        """Solve ``problem`` exactly, with as little work as the last solution allows."""
+    def solve(self, problem: QPProblem, *, deadline: float | None = None) -> QPSolution:
+        """Solve ``problem`` exactly, with as little work as the last solution allows.
+
+        ``deadline`` (a :func:`time.perf_counter` time): the prediction and the first
+        backend call always run; every backend call gets what is left (see
+        :meth:`QPSolver.solve`); no further working-set round and no whole-problem solve
+        starts once it has passed, the call then fails (:attr:`SolveStatus.MAX_ITER`,
+        "deadline passed ...").
+        """
         if self.predict:
             held = self.predictor.held
             sol = self.predictor.solve(problem)
@@ -197,9 +227,9 @@ class WorkingSetSolver(QPSolver):
                 self.method = "predicted"
                 self.methods["predicted"] += 1
                 return sol
-        return self._screened(problem)
+        return self._screened(problem, deadline)
 
-    def _screened(self, p: QPProblem) -> QPSolution:
+    def _screened(self, p: QPProblem, deadline: float | None = None) -> QPSolution:
         """Stages 1 and 2: the backend on a working subset of the rows, then on all."""
         m = p.n_in
         inner = self.inner
@@ -207,11 +237,12 @@ class WorkingSetSolver(QPSolver):
         if m == 0:
             self.rounds = 1
             self.rows_used = 0
-            return self._finish(p, inner.solve(p), "subset")
+            return self._finish(p, inner.solve(p, deadline=deadline), "subset")
         checked: list[tuple[float, float, float]] = []
 
         def solve(rows: np.ndarray) -> QPSolution:
-            sol = inner.solve(p if rows.shape[0] == m else self._subproblem(p, rows))
+            sol = inner.solve(p if rows.shape[0] == m else self._subproblem(p, rows),
+                              deadline=deadline)
             if sol.ok and sol.z is not None and rows.shape[0] != m:
                 z = np.zeros(m)
                 z[rows] = sol.z
@@ -227,7 +258,7 @@ class WorkingSetSolver(QPSolver):
 
         # start from the rows nearly active at the last solution (sorted)
         sol, rows, rounds, elapsed, iterations = working_set_rounds(
-            solve, violated, predictor.near_rows(), self.max_rounds)
+            solve, violated, predictor.near_rows(), self.max_rounds, deadline)
         if sol is not None:
             self.rounds = rounds
             self.rows_used = rows.shape[0]
@@ -237,7 +268,7 @@ class WorkingSetSolver(QPSolver):
             sol.iterations = iterations
             return self._finish(p, sol, "subset", checked[-1])
         # the subset did not settle (or a sub-solve failed): solve the whole problem
-        sol = inner.solve(p)
+        sol = inner.solve(p, deadline=deadline)
         self.rounds = self.max_rounds + 1
         self.rows_used = m
         sol.solve_time += elapsed
