@@ -15,6 +15,7 @@ QP above goes to the backend, which sees ``d = dim(y)`` unknowns and no equality
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -234,7 +235,7 @@ class StageEngine:
 
     def solve(
         self, key: Any, label: str, sub: Subspace, H_y: np.ndarray, g_y: np.ndarray,
-        ineq: Inequalities, *, relax: bool = False,
+        ineq: Inequalities, *, relax: bool = False, deadline: float | None = None,
     ) -> tuple[np.ndarray | None, StageReport]:
         """Minimise over ``sub`` (see the module documentation); ``x`` is None on failure.
 
@@ -250,6 +251,11 @@ class StageEngine:
         ``max(feas_tol, 2 v)`` (``v`` the violation at ``x0``) and it tries again: ``y = 0``
         is then feasible, so a lower stage whose feasible set has shrunk to (nearly) one point
         is not declared infeasible by rounding.
+
+        ``deadline`` (a :func:`time.perf_counter` time): each backend call gets what is left
+        (:meth:`~ocra_optim.solvers.QPSolver.solve`); after the first, none starts once it
+        has passed (no working-set round, whole-stage solve or widened retry): the stage
+        fails instead.
         """
         report = StageReport(label=label, dim=sub.dim)
         if sub.dim == 0:
@@ -277,7 +283,8 @@ class StageEngine:
 
             def solve(sel: np.ndarray) -> QPSolution:
                 C_y, l_y, u_y = ineq.in_coordinates(sub, sel)
-                return backend.solve(QPProblem(H=H_y, g=g_y, C=C_y, l=l_y, u=u_y))
+                return backend.solve(QPProblem(H=H_y, g=g_y, C=C_y, l=l_y, u=u_y),
+                                     deadline=deadline)
 
             def bad_rows(sol: QPSolution, sel: np.ndarray) -> np.ndarray:
                 x = sub.point(sol.x)
@@ -286,7 +293,7 @@ class StageEngine:
                 return np.flatnonzero(v > self.feas_tol)
 
             sol, sel, _rounds, _seconds, iterations = working_set_rounds(
-                solve, bad_rows, np.union1d(start, violated), self.max_rounds)
+                solve, bad_rows, np.union1d(start, violated), self.max_rounds, deadline)
             report.iterations += iterations
             report.rows = sel.size
             if sol is not None and sol.ok:
@@ -300,13 +307,14 @@ class StageEngine:
                 return None, report
         C_y, l_y, u_y = ineq.in_coordinates(sub)
         report.rows = ineq.m
-        sol = backend.solve(QPProblem(H=H_y, g=g_y, C=C_y, l=l_y, u=u_y))
+        sol = backend.solve(QPProblem(H=H_y, g=g_y, C=C_y, l=l_y, u=u_y), deadline=deadline)
         report.iterations += max(0, sol.iterations)
-        if relax and sol.status is SolveStatus.INFEASIBLE:
+        if relax and sol.status is SolveStatus.INFEASIBLE and (
+                deadline is None or time.perf_counter() < deadline):
             widen = max(self.feas_tol, 2.0 * ineq.violation(sub.x0))
             l_y -= widen
             u_y += widen
-            sol = backend.solve(QPProblem(H=H_y, g=g_y, C=C_y, l=l_y, u=u_y))
+            sol = backend.solve(QPProblem(H=H_y, g=g_y, C=C_y, l=l_y, u=u_y), deadline=deadline)
             report.iterations += max(0, sol.iterations)
         if not sol.ok:
             self._active.pop(key, None)

@@ -1,4 +1,14 @@
-"""The common base of the strategies: options, the stage engine, the result bookkeeping."""
+"""The common base of the strategies: options, the stage engine, the result bookkeeping.
+
+**Deadlines.** A cascade's ``solve(..., deadline=t)`` (``t`` a :func:`time.perf_counter`
+time) starts no stage once ``t`` has passed, except the first (without it there is no
+answer); the result is then the solution of the stages solved so far, ``degraded``, its
+message "cycle budget spent before <label>; ...". Every stage hands ``t`` to the stage
+engine (:meth:`~ocra_optim.prioritization._engine.StageEngine.solve`: its backend calls
+get what is left, no working-set round after the first starts once it has passed). The
+predicted cascade stops the same way; one whose prediction fails after the deadline
+returns the predicted stages solved so far instead of starting the nullspace cascade.
+"""
 
 from __future__ import annotations
 
@@ -15,7 +25,12 @@ from ._engine import Inequalities, StageEngine, Subspace
 from ._predicted import PredictedStages
 from .problem import PrioritizedProblem, PrioritizedSolution, Rows, StageReport
 
-__all__ = ["CascadeStrategy", "PrioritizationStrategy"]
+__all__ = ["CascadeStrategy", "PrioritizationStrategy", "budget_note"]
+
+
+def budget_note(label: str) -> str:
+    """The note of a cascade stopped by its deadline before the stage ``label``."""
+    return f"cycle budget spent before {label}"
 
 
 def _positive(value: float, name: str) -> float:
@@ -59,6 +74,25 @@ class PrioritizationStrategy:
             solver, solver_options, feas_tol=self.feas_tol, fast_path=fast_path,
             working_set=working_set,
         )
+        #: the :func:`time.perf_counter` time the call in progress must start no stage
+        #: after (the ``deadline`` argument of ``solve``; None: no bound)
+        self.deadline: float | None = None
+
+    def _past_deadline(self) -> bool:
+        """Whether the call in progress has passed its deadline."""
+        deadline = self.deadline
+        return deadline is not None and time.perf_counter() >= deadline
+
+    def _stopped(
+        self, problem: PrioritizedProblem, x: np.ndarray, stages: list[StageReport],
+        groups: Sequence[Rows], started: float, label: str, primal_residual: float | None,
+        above: str = "levels above it",
+    ) -> PrioritizedSolution:
+        """The degraded solution of a cascade whose deadline passed before stage ``label``:
+        ``x``, the solution of the stages before it."""
+        note = f"{budget_note(label)}; the solution of the {above} is used"
+        return self._finish(problem, x, stages, groups, started, note,
+                            primal_residual=primal_residual)
 
     @property
     def fast_path(self) -> bool:

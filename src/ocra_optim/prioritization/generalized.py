@@ -83,9 +83,10 @@ import numpy as np
 
 from ocra_utils import InvalidValueError, ShapeError
 
+from ..solution import SolveStatus
 from ._engine import Subspace, reduced_cost
 from ._predicted import Held, held_rows
-from .base import CascadeStrategy, gather
+from .base import CascadeStrategy, budget_note, gather
 from .problem import PrioritizedProblem, PrioritizedSolution, Rows, StageReport
 
 __all__ = ["GeneralizedHierarchicalStrategy"]
@@ -202,6 +203,7 @@ class GeneralizedHierarchicalStrategy(CascadeStrategy):
     def solve(
         self, problem: PrioritizedProblem, terms: Sequence[Rows], alpha: np.ndarray,
         labels: Sequence[str] | None = None, *, validate: bool = True,
+        deadline: float | None = None,
     ) -> PrioritizedSolution:
         """Solve with ``terms`` (row selections, in priority order) and coefficients ``alpha``.
 
@@ -209,8 +211,10 @@ class GeneralizedHierarchicalStrategy(CascadeStrategy):
         ``stages`` are the solves made (a stage with partial coefficients makes two or three,
         labelled ``"<term>"``, ``"<term>/blend"``, ``"<term>/targets"``). ``validate=False``
         skips :meth:`check_alpha` (for callers that build ``alpha`` valid by construction).
+        ``deadline``: no solve but the first stage's starts after it (see :mod:`.base`).
         """
         started = time.perf_counter()
+        self.deadline = deadline
         terms = list(terms)
         n_terms = len(terms)
         a = self.check_alpha(alpha, n_terms) if validate else alpha
@@ -232,7 +236,8 @@ class GeneralizedHierarchicalStrategy(CascadeStrategy):
         if not plan:  # no task: the regularisation alone
             H_y, g_y, _M = reduced_cost(problem.base, sub0, problem.A[:0], problem.r[:0],
                                         problem.w[:0])
-            x, report = self.engine.solve(0, "regularisation", sub0, H_y, g_y, ineq)
+            x, report = self.engine.solve(0, "regularisation", sub0, H_y, g_y, ineq,
+                                          deadline=deadline)
             if x is None:
                 return self._failure(problem, report.status, report.message, [report], started)
             return self._finish(problem, x, [report], [], started)
@@ -249,10 +254,14 @@ class GeneralizedHierarchicalStrategy(CascadeStrategy):
                 targets: np.ndarray | None = None,
                 since: float | None = None) -> tuple[np.ndarray | None, np.ndarray]:
             t = time.perf_counter() if since is None else since
+            if x is not None and self._past_deadline():  # nothing starts after it
+                stages.append(StageReport(label=label, status=SolveStatus.MAX_ITER,
+                                          message=budget_note(label)))
+                return None, problem.A[:0]
             r = problem.r[rows] if targets is None else targets
             H_y, g_y, M = reduced_cost(problem.base, sub, problem.A[rows], r, problem.w[rows])
             xs, report = self.engine.solve(key, label, sub, H_y, g_y, ineq,
-                                           relax=x is not None)
+                                           relax=x is not None, deadline=deadline)
             report.seconds = time.perf_counter() - t
             stages.append(report)
             return xs, M
@@ -348,9 +357,18 @@ class GeneralizedHierarchicalStrategy(CascadeStrategy):
                                       dim=problem.n - qp.n_eq))
             return xs
 
+        def given_up(label: str) -> PrioritizedSolution | None:
+            """After the deadline, the stages solved so far; else None (nullspace cascade)."""
+            if x_prev is not None and self._past_deadline():
+                return self._stopped(problem, x_prev, stages, terms, started, label, None,
+                                     "stage before it")
+            return None
+
         for st in plan:
             t_stage = time.perf_counter()
             s = st.s
+            if x_prev is not None and self._past_deadline():
+                return given_up(names[s])
             if x_prev is None and (st.hard or st.part):
                 return None  # values held at the hard equalities' own point: nullspace only
             held: Held = []
@@ -359,7 +377,7 @@ class GeneralizedHierarchicalStrategy(CascadeStrategy):
                 held = [held_rows(problem, st.hard_rows, x_prev)]
             xs = stage(s, names[s], st.rows, None, held, t_stage)
             if xs is None:
-                return None
+                return given_up(names[s])
             if st.part:
                 assert x_prev is not None
                 prow, coef = st.prow, st.coef
@@ -373,12 +391,12 @@ class GeneralizedHierarchicalStrategy(CascadeStrategy):
                     at = stage((s, "targets"), f"{names[s]}/targets", prow, targets, held,
                                time.perf_counter())
                     if at is None:
-                        return None
+                        return given_up(names[s])
                 assert st.rest is not None
                 xs = stage((s, "blend"), f"{names[s]}/blend", st.rest, None,
                            [*held, held_rows(problem, prow, at)], time.perf_counter())
                 if xs is None:
-                    return None
+                    return given_up(names[s])
             x_prev = xs
         assert x_prev is not None
         return self._finish(problem, x_prev, stages, terms, started, primal_residual=residual)

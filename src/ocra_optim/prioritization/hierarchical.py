@@ -52,7 +52,7 @@ import numpy as np
 
 from ._engine import reduced_cost
 from ._predicted import held_rows
-from .base import CascadeStrategy
+from .base import CascadeStrategy, budget_note
 from .problem import PrioritizedProblem, PrioritizedSolution, Rows, StageReport
 
 __all__ = ["HierarchicalStrategy"]
@@ -71,14 +71,16 @@ class HierarchicalStrategy(CascadeStrategy):
 
     def solve(
         self, problem: PrioritizedProblem, levels: Sequence[Rows],
-        labels: Sequence[str] | None = None,
+        labels: Sequence[str] | None = None, *, deadline: float | None = None,
     ) -> PrioritizedSolution:
         """Solve the cascade of ``levels`` (row selections, highest priority first).
 
         ``labels`` name the levels in the stage reports (default ``"level k"``). The
         solution's ``residuals`` are the levels' weighted residual norms at ``x``.
+        ``deadline``: no level but the first starts after it (see :mod:`.base`).
         """
         started = time.perf_counter()
+        self.deadline = deadline
         levels = list(levels) if len(levels) else [slice(0, 0)]
         names = list(labels) if labels is not None else []
         if len(names) != len(levels):  # no labels, or none for the one empty level
@@ -103,10 +105,15 @@ class HierarchicalStrategy(CascadeStrategy):
         x = None
         residual = 0.0
         for k, rows in enumerate(levels):
+            if k and self._past_deadline():
+                return self._stopped(problem, x, stages, levels, started, names[k], residual)
             t = time.perf_counter()
             qp = self.predicted.problem(k, problem, rows, None, held)
             found = self.predicted.solve(k, qp)
             if found is None:
+                if k and self._past_deadline():  # no time left for the nullspace cascade
+                    return self._stopped(problem, x, stages, levels, started, names[k],
+                                         residual)
                 return None
             x, residual = found
             if k < last:
@@ -139,11 +146,14 @@ class HierarchicalStrategy(CascadeStrategy):
         note = ""
         last = len(levels) - 1
         for k, rows in enumerate(levels):
+            if x is not None and self._past_deadline():
+                note = f"{budget_note(names[k])}; the solution of the levels above it is used"
+                break
             t = time.perf_counter()
             A, r, w = problem.A[rows], problem.r[rows], problem.w[rows]
             H_y, g_y, M = reduced_cost(problem.base, sub, A, r, w)
             xk, report = self.engine.solve(k, names[k], sub, H_y, g_y, ineq,
-                                            relax=x is not None)
+                                            relax=x is not None, deadline=self.deadline)
             if xk is None:
                 report.seconds = time.perf_counter() - t
                 stages.append(report)
