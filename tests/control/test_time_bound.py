@@ -1,4 +1,4 @@
-"""Every backend call is bounded, and the cycle budget stops retries (issue 8, item 5)."""
+"""Every backend call is bounded, and the cycle budget bounds the cycle (issue 8, item 5)."""
 
 from __future__ import annotations
 
@@ -7,11 +7,27 @@ import time
 import numpy as np
 import pytest
 
-from ocra_control import HocraController, WocraController
+from ocra_control import HocraController, HybridController, WocraController
+from ocra_icub.scenarios import STANDING_LEVELS, standing_controller
 from ocra_optim import get_solver
+from ocra_optim.solution import QPSolution, SolveStatus
+from ocra_optim.solvers.daqp_ import MIN_TIME_LIMIT, DaqpSolver
+from ocra_optim.solvers.proxsuite_ import ProxsuiteSolver
+from ocra_optim.solvers.quadprog_ import QuadprogSolver
+from ocra_optim.solvers.working_set import working_set_rounds
 from ocra_utils import InvalidValueError
 
+from ..optim.qp_cases import known_qp
 from .helpers import assert_hard_constraints, icub_standing, perturb_targets
+
+CONTROLLERS = [WocraController, HocraController, HybridController]
+BACKENDS = ["quadprog", "daqp", "proxsuite"]
+#: The budget of the hard-cycle tests [s] ...
+BUDGET = 2e-3
+#: ... and what a cycle may take beyond it on a loaded 2-core machine: the backend call in
+#: flight at the deadline (quadprog runs to its end: up to ~10 ms on these cycles, see
+#: docs/formulation.md "Time bounds") and the work around the solve.
+OVERSHOOT = 20e-3
 
 
 def _far_stiff_hand(icub, **kwargs):
@@ -26,6 +42,64 @@ def _far_stiff_hand(icub, **kwargs):
     return ctrl
 
 
+def _levelled(icub, controller, **kwargs):
+    return standing_controller(icub, controller, levels=STANDING_LEVELS, min_normal_force=0.0,
+                               **kwargs)
+
+
+def _stiff_far_hand_cycle(icub, controller, solver):
+    """The stiff far-away hand, three levels (a cascade of several stages), full formulation."""
+    icub.update(icub.home, np.zeros(icub.nv))
+    ctrl = _levelled(icub, controller, solver=solver, formulation="full")
+    hand = ctrl.get_task("r_hand")
+    hand.weight, hand.kp = 1e6, 1e6
+    hand.set_desired(icub.position("r_hand") + np.array([1.0, 0.0, 0.0]))
+    return ctrl, (icub.home, np.zeros(icub.nv))
+
+
+def _pushed_cycle(icub, controller, solver):
+    """A state as under a strong push: the base moving sideways at 0.6 m/s and rolling at
+    1 rad/s, the joints moving, both hands and the CoM sent far with stiff gains."""
+    rng = np.random.default_rng(0)
+    v = np.zeros(icub.nv)
+    v[:6] = [0.0, 0.6, 0.0, 1.0, 0.0, 0.0]
+    v[6:] = rng.normal(size=icub.nv - 6)
+    icub.update(icub.home, v)
+    ctrl = _levelled(icub, controller, solver=solver)
+    for name, offset in (("r_hand", [0.6, -0.3, 0.2]), ("l_hand", [0.6, 0.3, -0.3])):
+        task = ctrl.get_task(name)
+        task.weight, task.kp = 1e4, 1e4
+        task.set_desired(icub.position(name) + np.array(offset))
+    com = ctrl.get_task("com")
+    com.kp = 1e4
+    com.set_desired(icub.com + np.array([0.0, 0.15, 0.0]))
+    return ctrl, (icub.home, v)
+
+
+class _CallClock:
+    """Records when every backend call of the three adapters starts."""
+
+    def __init__(self, monkeypatch) -> None:
+        self.starts: list[float] = []
+        for cls in (QuadprogSolver, DaqpSolver, ProxsuiteSolver):
+            monkeypatch.setattr(cls, "_call", self._timed(cls._call))
+
+    def _timed(self, call):
+        def wrapper(solver):
+            self.starts.append(time.perf_counter())
+            return call(solver)
+        return wrapper
+
+
+def _cold_cycle(ctrl, state, budget):
+    """One cycle from cold solvers (no warm start, no prediction) with ``budget``."""
+    ctrl.set_solver(ctrl.solver_name)
+    ctrl.cycle_budget = budget
+    ctrl.model.update(*state)
+    return ctrl.compute()
+
+
+# ---------------------------------------------------------------------- the backends' bounds
 def test_proxsuite_inner_and_outer_iterations_are_bounded(icub):
     solver = get_solver("proxsuite")
     assert solver.max_iter == 200 and solver.settings.get("max_iter_in", 20) == 20
@@ -37,6 +111,72 @@ def test_proxsuite_inner_and_outer_iterations_are_bounded(icub):
     assert_hard_constraints(result, ctrl)
 
 
+def _hard_qp():
+    return known_qp(3, n=60, n_eq=6, n_in=120, n_active_in=(10, 10))[0]
+
+
+def test_daqp_gets_what_is_left_until_the_deadline_per_call():
+    """The per-call time limit is the time left (was: the whole budget for every call)."""
+    problem = _hard_qp()
+    solver = get_solver("daqp", warm_start=False)
+    limit = lambda: solver._ws.model.settings["time_limit"]  # noqa: E731
+    assert solver.solve(problem).ok and limit() == 0.0  # no deadline: no limit
+    assert solver.solve(problem, deadline=time.perf_counter() + 0.05).ok
+    assert 0.0 < limit() < 0.05
+    solver._limit_time(-1.0)  # the deadline has passed: the smallest limit DAQP takes
+    assert limit() == MIN_TIME_LIMIT
+    failed = solver.solve(problem, deadline=time.perf_counter() - 1.0)
+    assert failed.status is SolveStatus.MAX_ITER and "time limit" in failed.message
+    assert solver.solve(problem).ok and limit() == 0.0
+    capped = get_solver("daqp", time_limit=0.01)
+    assert capped.solve(problem, deadline=time.perf_counter() + 10.0).ok
+    assert capped._ws.model.settings["time_limit"] == 0.01  # the smaller of the two
+
+
+def test_proxsuite_gets_an_iteration_limit_from_the_time_left():
+    problem = _hard_qp()
+    solver = get_solver("proxsuite", warm_start=False)
+    full = solver.solve(problem)
+    assert full.ok and full.iterations > 1
+    hand_over, per_iteration = solver.cost
+    assert per_iteration > 0.0 and hand_over > 0.0
+    max_in = solver.settings.get("max_iter_in", 20)
+    late = solver.solve(problem, deadline=time.perf_counter() - 1.0)
+    assert late.status is SolveStatus.MAX_ITER
+    assert 0 < late.iterations <= max_in  # one outer iteration
+    solver.solve(problem)
+    solver._limit_time(hand_over + 3.5 * solver.cost[1])
+    assert solver._qp.settings.max_iter == 3
+    solver._limit_time(None)
+    assert solver._qp.settings.max_iter == solver.max_iter
+    again = solver.solve(problem)  # no deadline: the configured limit
+    assert again.ok and solver._qp.settings.max_iter == solver.max_iter
+
+
+def test_no_working_set_round_starts_after_the_deadline():
+    """A loop whose every solution violates a new row: without a deadline it runs its
+    ``max_rounds`` and asks for the whole problem (None); after the deadline it stops after
+    the first round with a failure (the caller must not solve the whole problem either)."""
+    calls = []
+
+    def solve(rows):
+        calls.append(rows.size)
+        return QPSolution(np.zeros(2), SolveStatus.SOLVED, 1, 0.0, 1e-4, 0.0)
+
+    def violated(sol, rows):
+        return np.array([rows.size], dtype=np.intp)
+
+    sol, *_ = working_set_rounds(solve, violated, np.zeros(0, dtype=np.intp), 4)
+    assert sol is None and len(calls) == 4
+    calls.clear()
+    sol, _rows, rounds, *_ = working_set_rounds(solve, violated, np.zeros(0, dtype=np.intp), 4,
+                                                deadline=time.perf_counter() - 1.0)
+    assert len(calls) == 1 and rounds == 1
+    assert sol is not None and sol.status is SolveStatus.MAX_ITER
+    assert "deadline passed after 1 working-set round" in sol.message
+
+
+# ---------------------------------------------------------------------- the cycle budget
 def test_a_spent_cycle_budget_gives_the_fallback_instead_of_a_retry(icub):
     ctrl = _far_stiff_hand(icub, solver="proxsuite", cycle_budget=1e-6)
     result = ctrl.compute()
@@ -45,23 +185,50 @@ def test_a_spent_cycle_budget_gives_the_fallback_instead_of_a_retry(icub):
     assert np.all(np.abs(result.tau) <= icub.tau_max)
 
 
-def test_the_budget_leaves_good_cycles_alone(icub):
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_a_generous_budget_leaves_full_cycles_untouched(icub, controller):
+    """With time to spare the budget changes nothing: the same x, cycle after cycle."""
     icub.update(icub.home, np.zeros(icub.nv))
-    ctrl = icub_standing(icub, controller=HocraController, solver="quadprog",
-                         cycle_budget=1e-6)
-    perturb_targets(ctrl, icub, np.random.default_rng(0))
-    assert all(ctrl.compute().ok for _ in range(5))
+    free = _levelled(icub, controller)
+    bounded = _levelled(icub, controller, cycle_budget=10.0)
+    for k in range(5):
+        perturb_targets(free, icub, np.random.default_rng(k))
+        perturb_targets(bounded, icub, np.random.default_rng(k))
+        a, b = free.compute(), bounded.compute()
+        assert a.ok and b.ok and not b.message, b.message
+        np.testing.assert_array_equal(a.tau, b.tau)
+        np.testing.assert_array_equal(a.dv, b.dv)
+
+
+@pytest.mark.parametrize(("controller", "first_unsolved"),
+                         [(HocraController, "level1"), (HybridController, "l_hand")])
+def test_a_tiny_budget_gives_the_first_level_only(icub, controller, first_unsolved):
+    """The budget is spent before the cascade starts: the first stage runs (there is no
+    answer without it), nothing after it; the result is OK, degraded, names the first level
+    left out (the hybrid's stage of level 1 is that of its last task), and meets every hard
+    constraint."""
+    icub.update(icub.home, np.zeros(icub.nv))
+    ctrl = _levelled(icub, controller, solver="quadprog", cycle_budget=1e-6)
+    for k in range(5):
+        perturb_targets(ctrl, icub, np.random.default_rng(k))
+        result = ctrl.compute()
+        assert result.ok, result.message
+        assert f"cycle budget spent before {first_unsolved}" in result.message
+        assert ctrl.last_solution is not None and ctrl.last_solution.degraded
+        assert sum(stage.status.ok for stage in ctrl.last_solution.stages) == 1
+        assert_hard_constraints(result, ctrl)
 
 
 @pytest.mark.parametrize("controller", [WocraController, HocraController])
-def test_daqp_gets_the_budget_as_its_time_limit(icub, controller):
+def test_daqp_runs_with_and_without_a_budget(icub, controller):
+    """The budget reaches DAQP per call (the settings no longer carry it: the time left,
+    not the whole budget, is each call's limit)."""
     icub.update(icub.home, np.zeros(icub.nv))
     ctrl = icub_standing(icub, controller=controller, solver="daqp", cycle_budget=0.5)
-    assert ctrl.solver.settings["time_limit"] == 0.5
-    assert ctrl.compute().ok
-    ctrl.cycle_budget = None
     assert "time_limit" not in ctrl.solver.settings
     assert ctrl.compute().ok
+    ctrl.cycle_budget = None
+    assert ctrl.compute().ok and ctrl.deadline is None
 
 
 def test_a_long_daqp_solve_stops_at_the_budget(icub):
@@ -74,6 +241,28 @@ def test_a_long_daqp_solve_stops_at_the_budget(icub):
     result = ctrl.compute()
     assert time.perf_counter() - start < 0.04
     assert not result.ok and "time limit" in result.message and "cycle budget" in result.message
+
+
+@pytest.mark.parametrize("cycle", [_stiff_far_hand_cycle, _pushed_cycle],
+                         ids=["stiff_far_hand", "pushed"])
+@pytest.mark.parametrize("solver", BACKENDS)
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_a_hard_cycle_keeps_to_its_budget(icub, monkeypatch, controller, solver, cycle):
+    """Hard cycles from cold solvers take 5-120 ms without a budget; with 2 ms, no backend
+    call starts after the deadline but the one in flight, the cycle ends within the budget
+    plus one backend call, and an OK result meets every hard constraint."""
+    ctrl, state = cycle(icub, controller, solver)
+    ctrl.model.update(*state)
+    ctrl.compute()  # the layout built, the kernels loaded
+    clock = _CallClock(monkeypatch)
+    for _ in range(2):
+        clock.starts.clear()
+        result = _cold_cycle(ctrl, state, BUDGET)
+        deadline = ctrl.deadline
+        late = [t for t in clock.starts if t > deadline]
+        assert len(late) <= 1, f"{len(late)} backend calls started after the deadline"
+        assert result.timings["total"] <= BUDGET + OVERSHOOT, result.timings
+        assert_hard_constraints(result, ctrl)
 
 
 @pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), "1"])

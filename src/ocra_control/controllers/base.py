@@ -183,6 +183,7 @@ class WholeBodyController(abc.ABC):
             self.regularization[key] = float(value)
         self.hard_tolerance = hard_tolerance
         self.cycle_budget = cycle_budget
+        self._deadline: float | None = None
         self._solver_options = dict(solver_options or {})
         if screen_inequalities is not None:
             warnings.warn("screen_inequalities= is deprecated: use working_set=",
@@ -301,29 +302,35 @@ class WholeBodyController(abc.ABC):
 
     @property
     def cycle_budget(self) -> float | None:
-        """Seconds a cycle may spend before no further method is tried (``None``: no
-        bound). When the first answer of a cycle is rejected and the budget is spent, the
-        cycle returns the flagged fallback instead of retrying; DAQP gets it as its own
-        ``time_limit`` (per call); each backend call is bounded by its iteration limit
-        (``docs/formulation.md``, "Time bounds")."""
+        """Wall time [s] a cycle may take, from the start of :meth:`compute` (``None``: no
+        bound beyond the backends' iteration limits).
+
+        Its end, :attr:`deadline`, goes down to whatever solves: after it no working-set
+        round, no cascade stage but the first, no retry and no rescue starts; each backend
+        call gets what is left (DAQP as its ``time_limit``, ProxQP as an outer-iteration
+        limit; quadprog runs to its end). A cascade stopped this way returns the solution
+        of the levels solved so far (an OK result, its message "cycle budget spent before
+        <label>; ..."), which meets every hard constraint (it is checked as always); a
+        cycle with no solution in time returns the flagged fallback. A cycle can still end
+        after the deadline by the backend call in flight when it passed and the work
+        around the solve (``docs/formulation.md``, "Time bounds", gives the figures)."""
         return self._budget
 
     @cycle_budget.setter
     def cycle_budget(self, value: float | None) -> None:
         if value is None:
-            changed = getattr(self, "_budget", None) is not None
             self._budget = None
-            if changed and getattr(self, "solver", None) is not None \
-                    and self.solver_name == "daqp":
-                self.set_solver(self.solver_name, **self._solver_options)
             return
         budget = _number(value, "cycle_budget")
         if not budget > 0.0:
             raise InvalidValueError(f"cycle_budget: expected seconds > 0 or None, got {value!r}")
-        changed = getattr(self, "_budget", None) != budget
         self._budget = budget
-        if changed and getattr(self, "solver", None) is not None and self.solver_name == "daqp":
-            self.set_solver(self.solver_name, **self._solver_options)  # its time limit
+
+    @property
+    def deadline(self) -> float | None:
+        """The :func:`time.perf_counter` time the current (or last) cycle's
+        :attr:`cycle_budget` ends at; ``None`` without a budget."""
+        return self._deadline
 
     # ================================================================== configuration
     @property
@@ -348,14 +355,12 @@ class WholeBodyController(abc.ABC):
 
     def _backend_options(self, name: str, options: Mapping[str, Any] | None = None
                          ) -> dict[str, Any]:
-        """The adapter options for backend ``name``: the user's, plus DAQP's own time limit
-        from :attr:`cycle_budget` (unless given)."""
+        """The adapter options for backend ``name``: the user's (the cycle budget reaches
+        the backends per call, as a deadline: see :attr:`cycle_budget`)."""
         opts = dict(self._solver_options if options is None else options)
         if not isinstance(name, str):
             raise InvalidValueError(f"solver: expected a backend name (a string), got "
                                     f"{name!r:.80}")
-        if name == "daqp" and self._budget is not None:
-            opts.setdefault("time_limit", self._budget)
         return opts
 
     def _solvers_changed(self) -> None:  # noqa: B027 - an optional hook
@@ -667,9 +672,11 @@ class WholeBodyController(abc.ABC):
         solution is accepted only if it meets every hard constraint of the cycle's problem
         to :attr:`hard_tolerance` (relative), whatever the backend claims; otherwise the
         next method is tried (:meth:`_rescue`, a cold dense active-set solve) while the
-        :attr:`cycle_budget` allows, and only then the fallback.
+        :attr:`cycle_budget` allows, and only then the fallback. With a budget, the solve
+        stops at :attr:`deadline` (see :attr:`cycle_budget`).
         """
         t_start = time.perf_counter()
+        self._deadline = None if self._budget is None else t_start + self._budget
         model = self.model
         if not model.updated:
             raise ModelError("call model.update(q, v) before controller.compute()")
@@ -739,7 +746,7 @@ class WholeBodyController(abc.ABC):
         else:  # a subclass that does not say what its hard constraints are
             return x
         self._reset_solvers()  # no warm start or prediction from a rejected answer
-        if self._budget is not None and time.perf_counter() - t_start > self._budget:
+        if self._deadline is not None and time.perf_counter() >= self._deadline:
             info["message"] = f"{why}; cycle budget {self._budget:g} s spent, no retry"
             return None
         t0 = time.perf_counter()
@@ -771,7 +778,7 @@ class WholeBodyController(abc.ABC):
             from ocra_optim import get_solver
 
             self._rescuer = get_solver("quadprog", warm_start=False)
-        sol = self._rescuer.solve(problem)
+        sol = self._rescuer.solve(problem, deadline=self._deadline)
         out: dict[str, Any] = {"method": "quadprog (cold, every row)", "hard": problem,
                                "iterations": sol.iterations,
                                "primal_residual": sol.primal_residual,
@@ -781,7 +788,8 @@ class WholeBodyController(abc.ABC):
     @abc.abstractmethod
     def _solve(self) -> tuple[np.ndarray | None, dict[str, Any]]:
         """Assemble and solve; return the solution ``x`` (or None) and an info dict with
-        ``assembly``/``solve`` seconds, ``iterations``, ``primal_residual``, ``message``."""
+        ``assembly``/``solve`` seconds, ``iterations``, ``primal_residual``, ``message``.
+        Solvers get :attr:`deadline` (``solve(..., deadline=self.deadline)``)."""
 
     def _result_from(self, x: np.ndarray, info: dict[str, Any]) -> ControllerResult:
         model = self.model

@@ -401,7 +401,8 @@ class HocraController(CascadeController):
                 for lv in sorted(set(of.values()))
             ]
         return strategy.solve(problem, [rows for _lv, rows in levels],
-                              labels=[f"level{lv}" for lv, _rows in levels])
+                              labels=[f"level{lv}" for lv, _rows in levels],
+                              deadline=self._deadline)
 
     def set_level(self, name: str, level: int, duration: float = 0.0, *,
                   profile: str = "linear") -> None:

@@ -178,7 +178,7 @@ class HybridController(CascadeController):
 
             alpha = self._matrix(names, dict(overrides), default)
         return strategy.solve(problem, [self._term_rows[n] for n in names], alpha,  # type: ignore[call-arg, attr-defined]
-                              labels=names, validate=False)
+                              labels=names, validate=False, deadline=self._deadline)
 
     # ================================================================== run-time changes
     def _cancel_involving(self, name: str) -> None:

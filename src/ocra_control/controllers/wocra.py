@@ -46,7 +46,9 @@ class WocraController(WholeBodyController):
         self.assemble_costs(asm, self._stacks)
         problem = asm.problem()
         t1 = time.perf_counter()
-        sol = self.solver.solve(problem)
+        deadline = self._deadline
+        sol = (self.solver.solve(problem) if deadline is None  # a solver of the old signature
+               else self.solver.solve(problem, deadline=deadline))
         info: dict[str, Any] = {
             "assembly": t1 - t0,
             "solve": time.perf_counter() - t1,
