@@ -269,3 +269,31 @@ def test_a_hard_cycle_keeps_to_its_budget(icub, monkeypatch, controller, solver,
 def test_the_cycle_budget_is_validated(icub, value):
     with pytest.raises(InvalidValueError, match="cycle_budget"):
         WocraController(icub, cycle_budget=value)
+
+
+def test_a_loop_stopped_by_its_deadline_hands_its_rows_to_the_next_solve():
+    """The rows found violated before the deadline start the next solve's working set:
+    the work of a cycle that ran out of time is not lost."""
+    from ocra_optim import WorkingSetSolver
+
+    problem = known_qp(7, n=40, n_eq=4, n_in=160, n_active_in=(12, 12))[0]
+    fresh = WorkingSetSolver(get_solver("quadprog"), predict=False, max_rounds=8)
+    assert fresh.solve(problem).ok
+    assert fresh.rounds >= 2
+    late = WorkingSetSolver(get_solver("quadprog"), predict=False, max_rounds=8)
+    stopped = late.solve(problem, deadline=time.perf_counter() - 1.0)
+    assert stopped.status is SolveStatus.MAX_ITER and late.rounds == 1
+    again = late.solve(problem)
+    assert again.ok and late.rounds < fresh.rounds
+    np.testing.assert_allclose(again.x, fresh.solve(problem).x, atol=1e-8)
+
+
+def test_a_cycle_out_of_time_keeps_what_the_solvers_learnt(icub, monkeypatch):
+    """A fallback for lack of time resets nothing (a rejected answer still does)."""
+    ctrl, state = _pushed_cycle(icub, WocraController, "quadprog")
+    ctrl.model.update(*state)
+    resets = []
+    monkeypatch.setattr(ctrl, "_reset_solvers", lambda: resets.append(1))
+    result = _cold_cycle(ctrl, state, 1e-6)
+    assert not result.ok and "cycle budget" in result.message
+    assert not resets

@@ -711,7 +711,10 @@ class WholeBodyController(abc.ABC):
             timings.update(extra)
         if x is None:
             message = str(info.get("message", "") or "QP failed")
-            result = self._fallback("; ".join([message, *notes]))
+            # a cycle that ran out of time keeps what the solvers learnt (warm starts,
+            # working sets, predictions): nothing was wrong, the next cycle goes on from it
+            late = self._deadline is not None and time.perf_counter() >= self._deadline
+            result = self._fallback("; ".join([message, *notes]), reset=not late)
         else:
             result = self._result_from(x, info)
             if notes and result.ok:
@@ -745,8 +748,10 @@ class WholeBodyController(abc.ABC):
             why = str(info.get("message", "") or "QP failed")
         else:  # a subclass that does not say what its hard constraints are
             return x
-        self._reset_solvers()  # no warm start or prediction from a rejected answer
-        if self._deadline is not None and time.perf_counter() >= self._deadline:
+        late = self._deadline is not None and time.perf_counter() >= self._deadline
+        if x is not None or not late:  # (no answer in time: nothing wrong was learnt)
+            self._reset_solvers()  # no warm start or prediction from a rejected answer
+        if late:
             info["message"] = f"{why}; cycle budget {self._budget:g} s spent, no retry"
             return None
         t0 = time.perf_counter()
@@ -849,8 +854,9 @@ class WholeBodyController(abc.ABC):
         tau[~np.isfinite(tau)] = 0.0
         return np.clip(tau, -model.tau_max, model.tau_max)
 
-    def _fallback(self, message: str) -> ControllerResult:
-        self._reset_solvers()
+    def _fallback(self, message: str, reset: bool = True) -> ControllerResult:
+        if reset:
+            self._reset_solvers()
         forces = {c.name: np.zeros((c.n_points, 3)) for c in self.contacts()}
         return ControllerResult(
             tau=self.fallback_torque(),

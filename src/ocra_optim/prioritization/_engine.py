@@ -300,8 +300,8 @@ class StageEngine:
                 x, v = found[-1]
                 self._active[key] = (ineq.m, np.flatnonzero(v > -self.active_margin))
                 return x, report
-            if sol is not None:  # out of iterations: the backend's budget is spent, no more
-                self._active.pop(key, None)
+            if sol is not None:  # out of iterations or time: no more; the next call starts
+                self._active[key] = (ineq.m, sel)  # from the rows found so far (exact)
                 report.status = sol.status
                 report.message = sol.message or sol.status.value
                 return None, report

@@ -153,6 +153,9 @@ class WorkingSetSolver(QPSolver):
                                             margin=margin)
         self._sub: QPProblem | None = None
         self._source: tuple[Any, ...] = ()
+        # (rows of C, working set) of a loop stopped by its deadline or iteration limit:
+        # the next solve starts from them too, so the work done is not lost
+        self._carry: tuple[int, np.ndarray] | None = None
         self.rounds = 0  # backend solves made by the last call
         self.rows_used = 0  # rows of C in the last successful solve
         #: which stage answered the last solve: ``"predicted"``, ``"subset"`` or ``"whole"``
@@ -204,6 +207,7 @@ class WorkingSetSolver(QPSolver):
         """Forget the working subset, the predicted active set and the backend's warm start."""
         self._sub = None
         self._source = ()
+        self._carry = None
         self.predictor.reset()
         self.inner.reset()
 
@@ -257,13 +261,18 @@ class WorkingSetSolver(QPSolver):
             return (predictor.slack() < -self.tol).nonzero()[0]
 
         # start from the rows nearly active at the last solution (sorted)
+        start = predictor.near_rows()
+        carry, self._carry = self._carry, None
+        if carry is not None and carry[0] == m:
+            start = np.union1d(start, carry[1])
         sol, rows, rounds, elapsed, iterations = working_set_rounds(
-            solve, violated, predictor.near_rows(), self.max_rounds, deadline)
+            solve, violated, start, self.max_rounds, deadline)
         if sol is not None:
             self.rounds = rounds
             self.rows_used = rows.shape[0]
             sol.solve_time = elapsed
-            if not sol.ok:  # out of iterations: the backend's budget is spent, no more
+            if not sol.ok:  # out of iterations or time: no more
+                self._carry = (m, rows)
                 return self._finish(p, sol, "subset")
             sol.iterations = iterations
             return self._finish(p, sol, "subset", checked[-1])
