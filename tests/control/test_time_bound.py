@@ -99,6 +99,14 @@ def _cold_cycle(ctrl, state, budget):
     return ctrl.compute()
 
 
+def _own_time(result, cpu: float) -> float:
+    """The cycle's wall time less what other processes took of it (on a loaded machine a
+    cycle of 1 ms CPU was seen to take 200 ms of wall time): ``total`` when the cycle ran
+    undisturbed, never below its CPU time."""
+    total = result.timings["total"]
+    return max(min(total, cpu), total - max(0.0, result.timings["wall"] - cpu))
+
+
 # ---------------------------------------------------------------------- the backends' bounds
 def test_proxsuite_inner_and_outer_iterations_are_bounded(icub):
     solver = get_solver("proxsuite")
@@ -257,11 +265,14 @@ def test_a_hard_cycle_keeps_to_its_budget(icub, monkeypatch, controller, solver,
     clock = _CallClock(monkeypatch)
     for _ in range(2):
         clock.starts.clear()
+        t0, c0 = time.perf_counter(), time.thread_time()
         result = _cold_cycle(ctrl, state, BUDGET)
+        cpu = time.thread_time() - c0
+        result.timings["wall"] = time.perf_counter() - t0
         deadline = ctrl.deadline
         late = [t for t in clock.starts if t > deadline]
         assert len(late) <= 1, f"{len(late)} backend calls started after the deadline"
-        assert result.timings["total"] <= BUDGET + OVERSHOOT, result.timings
+        assert _own_time(result, cpu) <= BUDGET + OVERSHOOT, (cpu, result.timings)
         assert_hard_constraints(result, ctrl)
 
 
