@@ -308,3 +308,45 @@ def test_a_cycle_out_of_time_keeps_what_the_solvers_learnt(icub, monkeypatch):
     result = _cold_cycle(ctrl, state, 1e-6)
     assert not result.ok and "cycle budget" in result.message
     assert not resets
+
+
+@pytest.mark.parametrize(("controller", "second"),
+                         [(HocraController, "level1"), (HybridController, "l_hand")])
+def test_the_predicted_cascade_stops_at_the_deadline_too(icub, controller, second):
+    """Once the predictions are accepted, a spent budget stops the predicted cascade after
+    its first level; a prediction that fails after the deadline gives the predicted levels
+    instead of a nullspace cascade started late."""
+    icub.update(icub.home, np.zeros(icub.nv))
+    ctrl = _levelled(icub, controller, solver="quadprog")
+    for _ in range(3):
+        assert ctrl.compute().ok
+    assert ctrl.last_predicted
+    ctrl.cycle_budget = 1e-6
+    result = ctrl.compute()
+    assert result.ok and ctrl.last_predicted, result.message
+    assert f"cycle budget spent before {second}" in result.message
+    assert ctrl.last_solution.degraded and len(ctrl.last_solution.stages) == 1
+    assert_hard_constraints(result, ctrl)
+
+    predicted = ctrl.strategy.predicted
+    solve = predicted.solve
+    first_key = None
+
+    def late_failure(key, qp):  # the second level's prediction fails after the deadline
+        nonlocal first_key
+        if first_key is None or key == first_key:
+            first_key = key
+            return solve(key, qp)
+        time.sleep(ctrl.deadline - time.perf_counter() + 1e-3)
+        return None
+
+    predicted.solve = late_failure
+    engine_calls = []
+    engine_solve = ctrl.strategy.engine.solve
+    ctrl.strategy.engine.solve = lambda *a, **k: engine_calls.append(1) or engine_solve(*a, **k)
+    ctrl.cycle_budget = 5e-3
+    result = ctrl.compute()
+    assert result.ok and ctrl.last_predicted, result.message
+    assert f"cycle budget spent before {second}" in result.message
+    assert not engine_calls  # no nullspace stage started
+    assert_hard_constraints(result, ctrl)
