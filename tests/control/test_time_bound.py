@@ -350,3 +350,9 @@ def test_the_predicted_cascade_stops_at_the_deadline_too(icub, controller, secon
     assert f"cycle budget spent before {second}" in result.message
     assert not engine_calls  # no nullspace stage started
     assert_hard_constraints(result, ctrl)
+
+
+@pytest.mark.parametrize("value", [-1.0, float("nan"), "x"])
+def test_a_bad_daqp_time_limit_is_refused_when_the_solver_is_made(value):
+    with pytest.raises(InvalidValueError, match="time_limit"):
+        get_solver("daqp", time_limit=value)

@@ -50,7 +50,7 @@ import numpy as np
 
 from ..problem import QPProblem
 from ..solution import SolveStatus
-from .base import Duals, Outcome, QPSolver, changed
+from .base import Duals, Outcome, QPSolver, _positive_or_none, changed
 
 __all__ = ["DaqpSolver"]
 
@@ -140,7 +140,10 @@ class DaqpSolver(QPSolver):
         self._updates: dict[str, np.ndarray] = {}
         self._fval = math.nan
         #: the configured time limit (0: none), what a call without a deadline runs under
-        self._time_limit = float(self._backend_settings.get("time_limit", 0.0))
+        limit = _positive_or_none(self._backend_settings.get("time_limit", 0.0),
+                                  "daqp: time_limit", zero_ok=True)
+        self._time_limit = 0.0 if limit is None else limit
+        self._backend_settings["time_limit"] = self._time_limit
 
     def reset(self) -> None:
         self._spaces.clear()
