@@ -143,3 +143,24 @@ def test_the_hard_tolerance_is_validated(icub, value):
 
     with pytest.raises(InvalidValueError, match="hard_tolerance"):
         WocraController(icub, hard_tolerance=value)
+
+
+def test_a_joint_bound_on_a_mapped_dv_is_checked_on_dv_itself(icub):
+    """In the reduced formulation the joint-limit bounds on ``dv`` are rows over
+    ``(tau, f)``, measured against terms of ``M^-1 (S^T tau + J^T f - h)`` far larger than
+    ``dv``. An answer that meets those rows to the tolerance can still exceed a bound in
+    ``dv`` by more (a HOCRA/DAQP cycle under a 120 N push did, 4.9e-5 relative): the
+    controller checks the bound on ``dv`` as a bound too, and refuses such an answer."""
+    icub.update(icub.home, np.zeros(icub.nv))
+    ctrl = icub_standing(icub, formulation="reduced", solver="quadprog")
+    result = ctrl.compute()
+    assert result.ok and ctrl._mapped_bounds  # the joint limits are rows here
+    x = np.concatenate([result.tau, *(f.ravel() for f in result.contact_forces.values())])
+    assert ctrl._mapped_bound_violation(x) <= ctrl.hard_tolerance
+    block, _lower, upper, idx = ctrl._mapped_bounds[0]
+    i = 5  # one actuated joint: move x so that its dv lands 1e-3 (relative) over the bound
+    row = block.T[idx][i]
+    dv_i = float((block.value(x)[idx])[i])
+    target = upper[i] + 1e-3 * (1.0 + abs(upper[i]))
+    bad = x + row * (target - dv_i) / (row @ row)
+    assert ctrl._mapped_bound_violation(bad) == pytest.approx(1e-3, rel=1e-2)

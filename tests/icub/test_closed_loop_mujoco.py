@@ -132,3 +132,25 @@ def test_sway_reference_starts_at_rest_and_is_consistent():
         np.testing.assert_allclose((p1 - p0) / h, v0, atol=1e-6)
         np.testing.assert_allclose((v1 - v0) / h, a0, atol=1e-5)
     assert sway_reference(com0, 0.03, np.pi, 1.0, 1.5)[0][1] == -0.03  # full amplitude
+
+
+@pytest.mark.slow
+def test_under_a_hard_push_no_ok_cycle_exceeds_a_joint_bound_in_dv():
+    """HOCRA on DAQP, reduced formulation, 120 N frontal push for 0.2 s (the robot falls):
+    one cycle came back OK with a joint-limit acceleration 4.9e-5 (relative) over its bound
+    in ``dv`` while the rows the QP saw were met. Every OK cycle now meets the bounds in
+    ``dv`` to the hard tolerance, checked here from the result alone."""
+    sim, ctrl = _pair("hocra")
+    worst = 0.0
+    for k in range(400):
+        if k == 100:
+            sim.push("chest", [120.0, 0.0, 0.0], 0.2)
+        sim.model.update(*sim.state())
+        result = ctrl.compute()
+        if result.ok:
+            bounds = ctrl._joint_bounds()
+            dv = result.dv[sim.model.base_dofs:]
+            excess = np.maximum(bounds[0] - dv, dv - bounds[1]) / (1.0 + np.abs(dv))
+            worst = max(worst, float(excess.max()))
+        sim.step(result.tau)
+    assert worst <= ctrl.hard_tolerance

@@ -42,6 +42,7 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from ocra_optim.assembly import BlockMap, QPAssembler
 from ocra_optim.solvers import QPSolver, WorkingSetSolver
@@ -90,6 +91,20 @@ def _number(value: Any, name: str) -> float:
     if not math.isfinite(out):
         raise InvalidValueError(f"{name}: expected a finite number, got {value!r}")
     return out
+
+
+@njit(cache=True)
+def _bound_excess(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
+    """``max_i max(lower_i - x_i, x_i - upper_i) / (1 + |x_i|)`` (0 if met, inf on NaN)."""
+    worst = 0.0
+    for i in range(x.shape[0]):
+        xi = x[i]
+        e = max(lower[i] - xi, xi - upper[i]) / (1.0 + abs(xi))
+        if not e <= worst:  # larger, or NaN
+            worst = e if e == e else np.inf
+            if worst == np.inf:
+                return worst
+    return worst
 
 
 def _check_assembler(asm: Any) -> None:
@@ -175,6 +190,8 @@ class WholeBodyController(abc.ABC):
         self._user_constraints: dict[str, Constraint] = {}
         self._constraint_context = ConstraintContext(model, self.dt)
         self._constraint_plan: list[tuple[Constraint, Any, Any]] = []
+        #: this cycle's bounds on mapped blocks: (block, lower, upper, indices or None)
+        self._mapped_bounds: list[tuple[BlockMap, np.ndarray, np.ndarray, Any]] = []
         self.torque_limits = TorqueLimits(enabled=bool(torque_limits))
         self.joint_limits = JointLimits(enabled=bool(joint_limits), horizon=joint_limit_horizon)
         self.velocity_limits = JointVelocityLimits(enabled=bool(velocity_limits))
@@ -580,6 +597,24 @@ class WholeBodyController(abc.ABC):
                 upper = b[1].copy() if upper is None else np.minimum(upper, b[1])
         return None if lower is None or upper is None else (lower, upper)
 
+    def _mapped_bound_violation(self, x: np.ndarray) -> float:
+        """This cycle's bounds on blocks that are not unknowns, checked on the block's value
+        as bounds: the excess over ``1 + |x_B,i|`` (the rule of ``docs/conventions.md``).
+
+        Where a block is mapped (``dv`` in the reduced formulation, ``tau`` in acc_force),
+        its bounds (joint limits, a user's bounds) are rows over the other unknowns, and the
+        QP check measures them against those rows' terms (the parts of
+        ``M^-1 (S^T tau + J^T f - h)``), which can be far larger than the block's value. A
+        result is read in ``dv`` and ``tau``, so it must meet them there too.
+        """
+        worst = 0.0
+        for block, lower, upper, idx in self._mapped_bounds:
+            value = block.value(x)
+            if idx is not None:
+                value = value[idx]
+            worst = max(worst, _bound_excess(value, lower, upper))
+        return worst
+
     def _plan_constraints(self, nf: int) -> None:
         """Bind every constraint to the layout; give each row constraint its storage."""
         ctx = self._constraint_context
@@ -610,13 +645,18 @@ class WholeBodyController(abc.ABC):
         if self._F.shape[0]:
             asm.add_inequality(maps.f, self._F, self._F_lo, self._F_hi)
         ctx = self._constraint_context
+        mapped = self._mapped_bounds
+        mapped.clear()
         for c, block, store in self._constraint_plan:
             if not c._enabled:
                 continue
             if store is None:
                 b = c.bounds(ctx)  # type: ignore[attr-defined]
                 if b is not None:
-                    asm.add_bounds(block, b[0], b[1], b[2] if len(b) == 3 else None)
+                    idx = b[2] if len(b) == 3 else None
+                    asm.add_bounds(block, b[0], b[1], idx)
+                    if not block.is_slice:  # rows over other unknowns: checked as bounds too
+                        mapped.append((block, b[0], b[1], idx))
             elif store[1].shape[0]:
                 C, lo, hi = store
                 c.rows(ctx, C, lo, hi)  # type: ignore[attr-defined]
@@ -754,6 +794,8 @@ class WholeBodyController(abc.ABC):
         hard = info.get("hard")
         if x is not None and hard is not None:
             violation = hard.relative_violation(x)
+            if violation <= self._hard_tol and self._mapped_bounds:
+                violation = max(violation, self._mapped_bound_violation(x))
             if violation <= self._hard_tol:
                 info["violation"] = violation
                 return x
