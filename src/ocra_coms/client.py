@@ -181,8 +181,11 @@ class ControllerClient:
         if q is None:
             if self.session is None:
                 raise ServerUnavailableError("the client is closed; call connect() first")
+            # a reply travels with its query's QoS: DROP lets the server's control thread,
+            # which sends it, never wait for this client's link (docs/protocol.md)
             q = self.session.declare_querier(
                 key, timeout=timeout, priority=zenoh.Priority.INTERACTIVE_HIGH, express=True,
+                congestion_control=zenoh.CongestionControl.DROP,
                 target=zenoh.QueryTarget.BEST_MATCHING)
             self._queriers[(key, timeout)] = q
         return q

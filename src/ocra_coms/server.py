@@ -8,14 +8,23 @@ Threads and who touches what:
   cycles (while it waits for the next deadline) it executes queued requests. Nothing else
   ever mutates the controller, so a change never lands mid-cycle and a desired state is
   applied whole or not at all.
-* zenoh's threads run the **callbacks**: a request is parsed (malformed ones are answered
-  with an error at once) and queued; a client liveliness change is noted. Callbacks never
-  block and never call into the controller. Reference frames run no Python on zenoh's
-  threads: they wait in zenoh's ring buffer, and the control thread drains it at the start
-  of each cycle, decoding each frame and keeping only each task's newest (latest-value
-  semantics: a slow loop skips stale frames, never queues them).
-* a **reply thread** sends replies, and a **publisher thread** sends the snapshots: a
-  slow or dead subscriber can delay them, never the loop.
+* requests and reference frames run no Python on zenoh's threads: both wait in zenoh's
+  own ring buffers. The control thread takes requests from theirs while it waits for the
+  next deadline (parse, execute, reply: one thread, no hand-over), and drains the
+  references at the start of each cycle, decoding each frame and keeping only each task's
+  newest (latest-value semantics: a slow loop skips stale frames, never queues them).
+  A reply travels with its query's QoS: to a client that sends its queries with
+  congestion control DROP (:class:`~ocra_coms.ControllerClient` does) it is handed to
+  zenoh without ever waiting; a query sent with BLOCK to a client whose link is full could
+  hold the loop until zenoh gives up on that link (docs/protocol.md).
+  Only the rare client liveliness changes run a Python callback on zenoh's thread.
+* a **publisher thread** sends the snapshots: a slow or dead subscriber can delay them,
+  never the loop.
+
+Why one thread does the request work: a Python thread that wants the interpreter while
+the loop busy-waits has to wait for the switch interval; a callback that parsed a request,
+a hand-over to the loop and one to a reply thread cost three such waits (``ping`` 0.70 ms,
+``status`` 1.6 ms against 0.14 ms for raw zenoh, docs/benchmarks.md).
 
 Timing: with ``realtime=True`` the loop keeps a fixed period (``1 / rate``), busy-waiting
 the end of each period (``spin``) rather than sleeping through it; a cycle that ends after
@@ -26,7 +35,6 @@ robot's own clock always advances by ``robot.dt`` per cycle.
 
 from __future__ import annotations
 
-import collections
 import contextlib
 import math
 import sys
@@ -66,6 +74,8 @@ from .tasktypes import (
 
 __all__ = ["ControllerServer", "ServerStats"]
 
+#: requests zenoh keeps for the loop (beyond it the oldest are dropped: their clients get
+#: no reply, which the Python client reports at once as ``ServerUnavailableError``)
 MAX_PENDING_REQUESTS = 256
 REF_QUEUE = 256  # reference frames zenoh keeps between two cycles (the oldest drop first)
 #: [s] of each period's end the real-time loop busy-waits instead of sleeping (default:
@@ -75,8 +85,6 @@ REF_QUEUE = 256  # reference frames zenoh keeps between two cycles (the oldest d
 #: overruns. Spinning costs one core; ``spin=0`` sleeps as long as it can.
 SPIN = 1.0
 MIN_SPIN = 2e-4  # [s] the shortest busy-wait before a deadline (sleep wake-up jitter)
-#: answered on zenoh's thread at once: they read counters only, never the controller
-CALLBACK_OPS = frozenset({"ping", "help"})
 SWITCH_INTERVAL = 2e-4  # [s] GIL switch interval while a server runs (default 5 ms)
 REQUEST_MARGIN = 1.5e-4  # [s] no new request is started this close to a deadline
 HIST_BINS = 100_000  # cycle-time histogram: 1 us bins up to 0.1 s
@@ -111,13 +119,6 @@ class ServerStats:
     publish_skipped: int = 0
     compute_errors: int = 0
     max_tau_ratio: float = 0.0
-
-
-class _Pending:
-    __slots__ = ("args", "op", "query", "rid", "task")
-
-    def __init__(self, query: Any, op: str, args: dict, rid: Any, task: str | None) -> None:
-        self.query, self.op, self.args, self.rid, self.task = query, op, args, rid, task
 
 
 class _Stream:
@@ -230,9 +231,8 @@ class ControllerServer:
         self._wake = threading.Event()
         self._quit = threading.Event()
         self._finished = threading.Event()
-        self._requests: collections.deque[_Pending] = collections.deque()
-        self._replies: collections.deque[tuple[Any, bytes]] = collections.deque()
-        self._reply_wake = threading.Event()
+        self._query_subs: list[Any] = []  # the queryables' ring buffers (control thread)
+        self._next_sub = 0
         self._latest: dict[str, tuple[wire.Reference, int]] = {}
         self._ref_errors: dict[str, str] = {}
         self._gone_clients: list[str] = []
@@ -253,9 +253,6 @@ class ControllerServer:
         self._ref_sub: Any = None
         self._handlers = self._make_handlers()
         self._stop_requested_by: str | None = None
-        #: reply from the control thread itself, saving a thread hop (~0.2 ms); off by
-        #: default: a client that stops reading its replies could then stall the loop
-        self.direct_replies = False
 
     def _decimation(self, rate: float) -> int:
         if not rate or rate <= 0:
@@ -274,9 +271,15 @@ class ControllerServer:
         k = self.keys
         self._ref_sub = s.declare_subscriber(k.all_task_refs,
                                              zenoh.handlers.RingChannel(REF_QUEUE))
+        # requests wait in zenoh's ring buffers too: the loop takes them while it waits
+        # for its next deadline (no Python callback per request on zenoh's threads)
+        self._query_subs = [
+            s.declare_queryable(k.rpc, zenoh.handlers.RingChannel(MAX_PENDING_REQUESTS)),
+            s.declare_queryable(k.all_task_rpc,
+                                zenoh.handlers.RingChannel(MAX_PENDING_REQUESTS)),
+        ]
         self._zenoh_objects = [
-            s.declare_queryable(k.rpc, self._on_query),
-            s.declare_queryable(k.all_task_rpc, self._on_query),
+            *self._query_subs,
             # references wait in zenoh's own ring buffer (no Python runs per frame on
             # zenoh's threads, so a 1 kHz stream does not take the interpreter from the
             # loop); the control thread drains it at the start of every cycle
@@ -289,7 +292,6 @@ class ControllerServer:
         self._events_pub = s.declare_publisher(k.events)
         self._threads = [
             threading.Thread(target=self._loop, name="ocra-control", daemon=True),
-            threading.Thread(target=self._reply_loop, name="ocra-replies", daemon=True),
             threading.Thread(target=self._publish_loop, name="ocra-publish", daemon=True),
         ]
         for t in self._threads:
@@ -321,6 +323,8 @@ class ControllerServer:
         for t in self._threads:
             t.join(timeout=5.0)
         self._threads = []
+        self._refuse_requests()  # those that came after the loop's last look
+        self._query_subs = []
         for obj in self._zenoh_objects:
             with contextlib.suppress(Exception):
                 obj.undeclare()
@@ -335,38 +339,60 @@ class ControllerServer:
                 self.session.close()
             self.session = None
 
-    # ------------------------------------------------------------------ zenoh callbacks
-    def _on_query(self, query: zenoh.Query) -> None:
+    # ------------------------------------------------------------------ requests in, replies out
+    def _take_query(self) -> Any:
+        """The next waiting request, from either queryable in turn (None: none waits)."""
+        subs = self._query_subs
+        for _ in range(len(subs)):
+            sub = subs[self._next_sub]
+            self._next_sub = (self._next_sub + 1) % len(subs)
+            try:
+                query = sub.try_recv()
+            except Exception:  # undeclared while closing
+                continue
+            if query is not None:
+                return query
+        return None
+
+    def _handle(self, query: zenoh.Query) -> None:
+        """Parse, execute and answer one request (control thread, between cycles)."""
+        self.stats.requests += 1
         try:
             key = str(query.key_expr)
             task = None if key == self.keys.rpc else self.keys.task_of(key, "rpc")
             payload = query.payload.to_bytes() if query.payload is not None else b""
             op, args, rid = wire.decode_request(payload)
         except ProtocolError as exc:
+            self.stats.request_errors += 1
+            self._reply(query, wire.error_reply("ProtocolError", str(exc)))
+            return
+        except Exception as exc:  # whatever the bytes, the loop goes on
+            self.stats.request_errors += 1
+            self._reply(query, wire.error_reply("ProtocolError", f"unreadable request: {exc}"))
+            return
+        self._reply(query, self._answer(task, op, args, rid))
+
+    @staticmethod
+    def _reply(query: zenoh.Query, payload: bytes) -> None:
+        """Hand a reply to zenoh; it never waits for the client (see the module doc)."""
+        try:
+            query.reply(query.key_expr, payload, encoding=zenoh.Encoding.APPLICATION_JSON,
+                        express=True)
+        except Exception:  # the client is gone, or the session is closing
+            pass
+        finally:
+            with contextlib.suppress(Exception):
+                query.drop()
+
+    def _refuse_requests(self, why: str = "server stopped") -> None:
+        """Answer every waiting request with a ``BusyError`` (the loop has ended)."""
+        for _ in range(2 * MAX_PENDING_REQUESTS):
+            query = self._take_query()
+            if query is None:
+                return
             self.stats.requests += 1
             self.stats.request_errors += 1
-            self._send(query, wire.error_reply("ProtocolError", str(exc)))
-            return
-        except Exception as exc:  # never let a callback raise into zenoh
-            self._send(query, wire.error_reply("ProtocolError", f"unreadable request: {exc}"))
-            return
-        self.stats.requests += 1
-        if op in CALLBACK_OPS and task is None:  # read-only, no controller state
-            payload = self._answer(task, op, args, rid)
-            try:
-                query.reply(query.key_expr, payload, encoding=zenoh.Encoding.APPLICATION_JSON)
-                query.drop()
-            except Exception:
-                self._send(query, payload)
-            return
-        if len(self._requests) >= MAX_PENDING_REQUESTS or self._finished.is_set():
-            self.stats.request_errors += 1
-            why = "server stopped" if self._finished.is_set() else \
-                f"{MAX_PENDING_REQUESTS} requests already queued"
-            self._send(query, wire.error_reply("BusyError", f"{why}; retry later", rid=rid))
-            return
-        self._requests.append(_Pending(query, op, args, rid, task))
-        self._wake.set()
+            self._reply(query, wire.error_reply("BusyError", f"{why}; retry later"))
 
     def _drain_references(self) -> None:
         """Take every reference frame that arrived since the last cycle (control thread)."""
@@ -417,27 +443,6 @@ class ControllerServer:
             else:
                 self._alive_clients.add(cid)
 
-    def _send(self, query: Any, payload: bytes) -> None:
-        self._replies.append((query, payload))
-        self._reply_wake.set()
-
-    def _reply_loop(self) -> None:
-        while True:
-            self._reply_wake.wait(0.05)
-            self._reply_wake.clear()
-            while self._replies:
-                query, payload = self._replies.popleft()
-                try:
-                    query.reply(query.key_expr, payload,
-                                encoding=zenoh.Encoding.APPLICATION_JSON)
-                except Exception:
-                    pass
-                finally:
-                    with contextlib.suppress(Exception):
-                        query.drop()
-            if self._finished.is_set() and not self._replies and not self._requests:
-                return
-
     def _publish_loop(self) -> None:
         self._task_pubs: dict[str, Any] = {}
         while not (self._finished.is_set() and self._outbox is None):
@@ -484,11 +489,7 @@ class ControllerServer:
             traceback.print_exc()
         finally:
             self._finished.set()
-            self._serve_requests()  # answer what is still queued
-            while self._requests:
-                p = self._requests.popleft()
-                self._send(p.query, wire.error_reply("BusyError", "server stopped"))
-            self._reply_wake.set()
+            self._refuse_requests()
             self._pub_wake.set()
             with contextlib.suppress(Exception):
                 self.event("stopped", reason=self._stop_requested_by or "stop")
@@ -706,25 +707,16 @@ class ControllerServer:
 
     # ------------------------------------------------------------------ requests
     def _serve_requests(self, until: float | None = None, one: bool = True) -> int:
-        """Execute queued requests; with ``until`` (a ``perf_counter`` time) stop once it
+        """Execute waiting requests; with ``until`` (a ``perf_counter`` time) stop once it
         has passed, so that a flood of requests never delays the next cycle (the rest
         wait for the next gap between cycles; with ``one``, at least one is served)."""
         n = 0
-        while self._requests:
-            if until is not None and (n or not one) and time.perf_counter() > until:
-                return n
+        while until is None or not (n or not one) or time.perf_counter() <= until:
+            query = self._take_query()
+            if query is None:
+                break
             n += 1
-            p = self._requests.popleft()
-            payload = self._answer(p.task, p.op, p.args, p.rid)
-            if self.direct_replies:  # one thread hop less (a slow client could block it)
-                try:
-                    p.query.reply(p.query.key_expr, payload,
-                                  encoding=zenoh.Encoding.APPLICATION_JSON)
-                    p.query.drop()
-                    continue
-                except Exception:
-                    pass
-            self._send(p.query, payload)
+            self._handle(query)
         return n
 
     def _answer(self, task: str | None, op: str, args: dict, rid: Any) -> bytes:
