@@ -3,9 +3,10 @@
 Starts ``ocra-icub-server`` (iCub in MuJoCo, real time, 1 kHz) in a subprocess and, from
 this process as the client, measures:
 
-* **request round trips**: ``ping`` (answered by zenoh's callback thread), ``status`` and
-  a task's ``get_state`` (executed by the control thread between cycles), and a raw zenoh
-  queryable in two other processes' place (same machine, no OCRA code) as the baseline;
+* **request round trips**, a raw zenoh queryable in another process (same machine, no
+  OCRA code, same payload shape) as the baseline in the same run, then *reads* (``ping``,
+  ``status``, ``r_hand``'s ``get_state`` and ``get_weight``) and *mutations* (``r_hand``'s
+  ``set_weight`` and ``set_desired``, each to the value it already has), reported apart;
 * **a 1 kHz reference stream** into ``r_hand`` (a 1 cm sine): frames received and applied,
   frames superseded by a newer one before the cycle that would apply them, and the
   largest latency in cycles (received during cycle k, applied at the start of k + 1 = 1);
@@ -14,6 +15,7 @@ this process as the client, measures:
     python bench/coms.py                   # ~1 minute; --quick for a smoke run
     python bench/coms.py --json            # the figures as JSON
     python bench/coms.py --cycles 30000    # longer overrun windows
+    python bench/coms.py --server-src ../main/src   # another tree's server, same client
 
 The machine matters: overruns count cycles that ended after their 1 ms slot, and any other
 load on the cores shows up there; the bench prints the load average next to them.
@@ -48,10 +50,9 @@ def _port() -> int:
         return s.getsockname()[1]
 
 
-def _env() -> dict[str, str]:
+def _env(src: Path) -> dict[str, str]:
     e = dict(os.environ)
-    e["PYTHONPATH"] = str(ROOT / "src") + (os.pathsep + e["PYTHONPATH"]
-                                          if e.get("PYTHONPATH") else "")
+    e["PYTHONPATH"] = str(src) + (os.pathsep + e["PYTHONPATH"] if e.get("PYTHONPATH") else "")
     return e
 
 
@@ -156,6 +157,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sim", default="mujoco", choices=["mujoco", "integrated"])
     p.add_argument("--watchdog", type=float, default=900.0,
                    help="dump the stacks and exit if the bench takes longer [s]")
+    p.add_argument("--server-src", type=Path, default=ROOT / "src",
+                   help="the source tree the server process runs (to compare two versions "
+                        "side by side with one client)")
+    p.add_argument("--label", default="", help="a name for this run in the JSON output")
     args = p.parse_args(argv)
     faulthandler.dump_traceback_later(args.watchdog, exit=True)
     if args.quick:
@@ -163,9 +168,10 @@ def main(argv: list[str] | None = None) -> int:
     ep = f"tcp/127.0.0.1:{_port()}"
     server = subprocess.Popen([sys.executable, "-m", "ocra_icub.server", "--listen", ep,
                                "--quiet", "--sim", args.sim, "--state-rate", "100"],
-                              env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                              text=True)
-    out: dict[str, object] = {"machine": {"cpus": os.cpu_count()}}
+                              env=_env(args.server_src.resolve()), stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, text=True)
+    out: dict[str, object] = {"label": args.label, "server_src": str(args.server_src),
+                              "machine": {"cpus": os.cpu_count()}}
     try:
         with ControllerClient(connect=ep, timeout=120.0) as client:
             client.robot_state(timeout=30.0)
@@ -173,11 +179,18 @@ def main(argv: list[str] | None = None) -> int:
             hand = client.task("r_hand")
             n = args.requests
             _round_trips(client.ping, 50)
-            out["round_trip"] = {
+            out["raw_zenoh"] = raw_baseline(n)
+            out["reads"] = {
                 "ping": _stats(_round_trips(client.ping, n)),
                 "status": _stats(_round_trips(client.status, n)),
                 "get_state": _stats(_round_trips(hand.get_state, n)),
-                "raw_zenoh": raw_baseline(n),
+                "get_weight": _stats(_round_trips(hand.get_weight, n)),
+            }
+            w = hand.get_weight()
+            des = hand.get_state()["desired"]
+            out["mutations"] = {
+                "set_weight": _stats(_round_trips(lambda: hand.set_weight(w), n)),
+                "set_desired": _stats(_round_trips(lambda: hand.set_desired(des), n)),
             }
             out["no_client"] = overruns(client, args.cycles)
             p0 = hand.get_state()["current"]
@@ -209,10 +222,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
-    rt = out["round_trip"]
     print("request round trip (client process -> server process, loopback):")
-    for k, v in rt.items():
-        print(f"  {k:<10} median {v['median_ms']:.3f} ms  p95 {v['p95_ms']:.3f} ms  "
+    rows = [("raw zenoh", out["raw_zenoh"])]
+    rows += [(f"read {k}", v) for k, v in out["reads"].items()]
+    rows += [(f"mutation {k}", v) for k, v in out["mutations"].items()]
+    for k, v in rows:
+        print(f"  {k:<22} median {v['median_ms']:.3f} ms  p95 {v['p95_ms']:.3f} ms  "
               f"({v['n']} requests)")
     for k in ("no_client", "stream_1khz"):
         v = out[k]

@@ -21,8 +21,11 @@ def test_bench_coms_quick_json():
                          text=True, timeout=300)
     assert res.returncode == 0, res.stdout + res.stderr
     out = json.loads(res.stdout)
-    for k in ("ping", "status", "get_state", "raw_zenoh"):
-        assert out["round_trip"][k]["median_ms"] > 0
+    assert out["raw_zenoh"]["median_ms"] > 0
+    for group, ops in (("reads", ("ping", "status", "get_state", "get_weight")),
+                       ("mutations", ("set_weight", "set_desired"))):
+        for k in ops:
+            assert out[group][k]["median_ms"] > 0
     s = out["stream_1khz"]
     assert s["refs_applied"] > 0 and s["ref_latency_max_cycles"] <= 1
     assert out["no_client"]["cycles"] >= 1000
