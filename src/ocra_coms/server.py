@@ -5,9 +5,13 @@ Threads and who touches what:
 * the **control thread** (:meth:`ControllerServer.start`) owns the controller, the model
   and the robot. Each cycle it applies the newest reference of every streamed task, reads
   the robot, computes, steps, records and hands a publication snapshot over. Between
-  cycles (while it waits for the next deadline) it executes queued requests. Nothing else
+  cycles (while it waits for the next deadline) it executes waiting requests. Nothing else
   ever mutates the controller, so a change never lands mid-cycle and a desired state is
-  applied whole or not at all.
+  applied whole or not at all. At the end of each cycle (and after requests changed
+  something) it builds a :class:`_View`, immutable: at two points inside the next cycle
+  it answers the cheap reads (``ping``, ``status``, a watched task's ``get_state``...) from
+  it, so that a read does not wait for the cycle to end; any other request taken there
+  waits for the gap (docs/protocol.md says what a read reflects).
 * requests and reference frames run no Python on zenoh's threads: both wait in zenoh's
   own ring buffers. The control thread takes requests from theirs while it waits for the
   next deadline (parse, execute, reply: one thread, no hand-over), and drains the
@@ -35,7 +39,9 @@ robot's own clock always advances by ``robot.dt`` per cycle.
 
 from __future__ import annotations
 
+import collections
 import contextlib
+import dataclasses
 import math
 import sys
 import threading
@@ -86,6 +92,20 @@ REF_QUEUE = 256  # reference frames zenoh keeps between two cycles (the oldest d
 SPIN = 1.0
 MIN_SPIN = 2e-4  # [s] the shortest busy-wait before a deadline (sleep wake-up jitter)
 SWITCH_INTERVAL = 2e-4  # [s] GIL switch interval while a server runs (default 5 ms)
+#: requests that change nothing; the others mark the published view stale
+READ_OPS = {
+    "server": frozenset({"ping", "help", "hello", "status", "model_info", "list_tasks",
+                         "dump_taskset"}),
+    "task": frozenset({"describe", "get_stiffness", "get_damping", "get_weight", "get_level",
+                       "get_priority", "is_active", "get_state", "get_desired", "get_error"}),
+}
+#: reads also answered *during* a cycle, from the view of the last completed one (the
+#: task ones for the tasks read in the last WATCH_CYCLES cycles, whose states the view holds)
+VIEW_OPS = {"server": frozenset({"ping", "help", "hello", "status"}),
+            "task": frozenset({"get_state", "get_desired", "get_error"})}
+WATCH_CYCLES = 2000
+MID_CYCLE_BUDGET = 0.4  # no read is answered mid-cycle once this share of the period is used
+MID_CYCLE_READS = 2  # at most this many requests taken at each of the two points in a cycle
 REQUEST_MARGIN = 1.5e-4  # [s] no new request is started this close to a deadline
 HIST_BINS = 100_000  # cycle-time histogram: 1 us bins up to 0.1 s
 ON_LOST = ("hold", "current", "deactivate")
@@ -119,6 +139,19 @@ class ServerStats:
     publish_skipped: int = 0
     compute_errors: int = 0
     max_tau_ratio: float = 0.0
+
+
+class _View:
+    """What a read during a cycle sees: the server at the end of the last completed cycle
+    (and of the requests executed after it). Built by the control thread, never changed."""
+
+    __slots__ = ("cycle", "ref_errors", "run_state", "stats", "streams", "tasks", "time")
+
+    def __init__(self, cycle: int, time: float, run_state: str, stats: ServerStats,
+                 streams: dict[str, dict[str, Any]], ref_errors: dict[str, str],
+                 tasks: dict[str, dict[str, Any]]) -> None:
+        self.cycle, self.time, self.run_state, self.stats = cycle, time, run_state, stats
+        self.streams, self.ref_errors, self.tasks = streams, ref_errors, tasks
 
 
 class _Stream:
@@ -233,6 +266,11 @@ class ControllerServer:
         self._finished = threading.Event()
         self._query_subs: list[Any] = []  # the queryables' ring buffers (control thread)
         self._next_sub = 0
+        #: requests taken during a cycle that must wait for the gap after it (in order)
+        self._deferred: collections.deque[tuple[Any, Any]] = collections.deque()
+        self._watched: dict[str, int] = {}  # task -> last cycle a read asked for its state
+        self._view: _View | None = None
+        self._view_stale = True
         self._latest: dict[str, tuple[wire.Reference, int]] = {}
         self._ref_errors: dict[str, str] = {}
         self._gone_clients: list[str] = []
@@ -354,8 +392,8 @@ class ControllerServer:
                 return query
         return None
 
-    def _handle(self, query: zenoh.Query) -> None:
-        """Parse, execute and answer one request (control thread, between cycles)."""
+    def _parse(self, query: zenoh.Query) -> tuple[str | None, str, dict, Any] | bytes:
+        """``(task, op, args, id)`` of a request, or the error reply to a malformed one."""
         self.stats.requests += 1
         try:
             key = str(query.key_expr)
@@ -364,13 +402,73 @@ class ControllerServer:
             op, args, rid = wire.decode_request(payload)
         except ProtocolError as exc:
             self.stats.request_errors += 1
-            self._reply(query, wire.error_reply("ProtocolError", str(exc)))
-            return
+            return wire.error_reply("ProtocolError", str(exc))
         except Exception as exc:  # whatever the bytes, the loop goes on
             self.stats.request_errors += 1
-            self._reply(query, wire.error_reply("ProtocolError", f"unreadable request: {exc}"))
+            return wire.error_reply("ProtocolError", f"unreadable request: {exc}")
+        return task, op, args, rid
+
+    def _execute(self, query: zenoh.Query, req: tuple[str | None, str, dict, Any] | bytes,
+                 ) -> None:
+        """Execute a parsed request and answer it (control thread, between cycles)."""
+        if isinstance(req, bytes):  # malformed: the error reply
+            self._reply(query, req)
             return
+        task, op, args, rid = req
+        if op not in READ_OPS["task" if task is not None else "server"]:
+            self._view_stale = True  # the next cycle's readers must see this change
         self._reply(query, self._answer(task, op, args, rid))
+
+    def _serve_reads(self, t0: float) -> None:
+        """Answer the reads that came during this cycle from the last view (control thread,
+        at two points inside a cycle); any other request waits for the gap, and so does
+        everything after it (a client's requests stay in order)."""
+        view = self._view
+        if view is None:
+            return
+        for _ in range(MID_CYCLE_READS):
+            if time.perf_counter() - t0 > MID_CYCLE_BUDGET * self.period:
+                return
+            query = self._take_query()
+            if query is None:
+                return
+            req = self._parse(query)
+            if self._deferred or isinstance(req, bytes) or not self._viewable(view, *req[:2]):
+                self._deferred.append((query, req))  # errors too: the gap pays for them
+                continue
+            task, op, args, rid = req
+            self._reply(query, self._answer(task, op, args, rid, view))
+
+    def _view_read(self, view: _View, task: str | None, op: str, args: dict) -> Any:
+        if task is None:  # status from the view; ping, help, hello read no run state
+            return self._status(view) if op == "status" else self._handlers["server"][op](args)
+        self._watched[task] = self.stats.cycles
+        state = view.tasks[task]
+        return state if op == "get_state" else state[op[4:]]  # get_desired, get_error
+
+    def _viewable(self, view: _View, task: str | None, op: str) -> bool:
+        if task is None:
+            return op in VIEW_OPS["server"]
+        return op in VIEW_OPS["task"] and task in view.tasks
+
+    def _make_view(self, with_tasks: bool = True) -> _View:
+        """The view of the server now (control thread; between cycles or at a cycle's end)."""
+        k = self.stats.cycles
+        tasks: dict[str, dict[str, Any]] = {}
+        for name, last in list(self._watched.items()) if with_tasks else ():
+            if k - last > WATCH_CYCLES or name not in self.controller.tasks:
+                del self._watched[name]
+                continue
+            tasks[name] = self._task_state(name)
+        streams = {n: {"client": st.client, "ttl": st.ttl, "on_lost": st.on_lost,
+                       "lost": st.lost} for n, st in self._streams.items()}
+        errors = dict(list(self._ref_errors.items())[-5:]) if self._ref_errors else {}
+        return _View(k, self.robot.time, self.run_state, dataclasses.replace(self.stats),
+                     streams, errors, tasks)
+
+    def _publish_view(self) -> None:
+        self._view = self._make_view()
+        self._view_stale = False
 
     @staticmethod
     def _reply(query: zenoh.Query, payload: bytes) -> None:
@@ -386,6 +484,9 @@ class ControllerServer:
 
     def _refuse_requests(self, why: str = "server stopped") -> None:
         """Answer every waiting request with a ``BusyError`` (the loop has ended)."""
+        while self._deferred:
+            query, _ = self._deferred.popleft()
+            self._reply(query, wire.error_reply("BusyError", f"{why}; retry later"))
         for _ in range(2 * MAX_PENDING_REQUESTS):
             query = self._take_query()
             if query is None:
@@ -528,8 +629,12 @@ class ControllerServer:
                     deadline = end
             elif self.run_state == "running" and end - t0 > self.period:
                 self.stats.overruns += 1
+            if self.run_state == "running" or self._view_stale:
+                self._publish_view()  # what the reads during the next cycle see
 
     def _cycle(self, t0: float) -> None:
+        if self._view_stale:  # requests changed things after the last cycle
+            self._publish_view()
         st = self.stats
         st.cycles += 1
         k = st.cycles
@@ -540,10 +645,12 @@ class ControllerServer:
             self._ramps.advance(self.period)
         q, v = self.robot.state()
         self.model.update(q, v)
+        self._serve_reads(t0)
         try:
             result = self.controller.compute()
         except Exception as exc:  # a bug below: keep the robot safe and the server up
             result = self._safe_result(exc)
+        self._serve_reads(t0)
         tau = result.tau
         if not (result.ok and np.all(np.isfinite(tau))):
             st.fallbacks += 1
@@ -712,14 +819,20 @@ class ControllerServer:
         wait for the next gap between cycles; with ``one``, at least one is served)."""
         n = 0
         while until is None or not (n or not one) or time.perf_counter() <= until:
-            query = self._take_query()
-            if query is None:
-                break
+            if self._deferred:
+                query, req = self._deferred.popleft()
+            else:
+                query = self._take_query()
+                if query is None:
+                    break
+                req = self._parse(query)
             n += 1
-            self._handle(query)
+            self._execute(query, req)
         return n
 
-    def _answer(self, task: str | None, op: str, args: dict, rid: Any) -> bytes:
+    def _answer(self, task: str | None, op: str, args: dict, rid: Any,
+                view: _View | None = None) -> bytes:
+        """Execute one request; with ``view``, a read answered from it (see VIEW_OPS)."""
         table = self._handlers["task" if task is not None else "server"]
         fn = table.get(op)
         if fn is None:
@@ -741,7 +854,10 @@ class ControllerServer:
                 "ProtocolError", f"{op}: unknown arguments {sorted(unknown)}; expected "
                 f"{sorted(allowed) if allowed else 'none'}", rid=rid)
         try:
-            result = fn(task, args) if task is not None else fn(args)
+            if view is not None:
+                result = self._view_read(view, task, op, args)
+            else:
+                result = fn(task, args) if task is not None else fn(args)
             return wire.encode_reply(result, rid=rid)
         except TaskSetError as exc:
             self.stats.request_errors += 1
@@ -815,14 +931,17 @@ class ControllerServer:
 
     def status(self) -> dict[str, Any]:
         """Run figures: state, cycles, overruns, timings, streams."""
-        st = self.stats
+        return self._status(self._make_view(with_tasks=False))
+
+    def _status(self, view: _View) -> dict[str, Any]:
+        st = view.stats
         n = min(st.cycles, self._cycle_times.size)
         ct = self._cycle_times[:n] if n else np.zeros(1)
         med, p95 = (float(x) for x in np.percentile(ct, (50, 95)))  # the last 4096 cycles
         with self._lock:
             alive = sorted(self._alive_clients)
         return {
-            "state": self.run_state, "cycle": st.cycles, "time": self.robot.time,
+            "state": view.run_state, "cycle": st.cycles, "time": view.time,
             "rate": self.rate, "realtime": self.realtime, "overruns": st.overruns,
             "fallbacks": st.fallbacks,
             "cycle_time_median": med, "cycle_time_p95": p95, "cycle_time_max": float(ct.max()),
@@ -830,13 +949,12 @@ class ControllerServer:
             "refs_received": st.refs_received, "refs_applied": st.refs_applied,
             "refs_superseded": st.refs_superseded, "ref_errors": st.ref_errors,
             "ref_latency_max_cycles": st.ref_latency_max,
-            "last_ref_errors": dict(list(self._ref_errors.items())[-5:]),
-            "run_state": self.run_state,
+            "last_ref_errors": view.ref_errors,
+            "run_state": view.run_state,
             "leases_expired": st.leases_expired, "compute_errors": st.compute_errors,
             "publish_skipped": st.publish_skipped,
             "max_tau_ratio": st.max_tau_ratio, "clients": alive,
-            "streams": {n: {"client": s.client, "ttl": s.ttl, "on_lost": s.on_lost,
-                            "lost": s.lost} for n, s in list(self._streams.items())},
+            "streams": view.streams,
             "controller": type(self.controller).__name__,
         }
 
@@ -965,6 +1083,11 @@ class ControllerServer:
         return self._task(name).active
 
     def _get_state(self, name: str, args: dict) -> dict[str, Any]:
+        state = self._task_state(name)
+        self._watched[name] = self.stats.cycles  # the views hold its state from now on
+        return state
+
+    def _task_state(self, name: str) -> dict[str, Any]:
         task = self._task(name)
         cur, des, err = read_task(task, self.model)
         seq, rc = self._applied.get(name, (0, 0))

@@ -259,3 +259,32 @@ def test_a_client_that_goes_away_triggers_its_lease(served):
     assert wait_until(lambda: not hand.is_active(), 5.0)
     assert srv.stats.leases_expired == n + 1
     hand.activate()
+
+
+def test_reads_see_every_change_replied_before_them(served):
+    # reads taken during a cycle are answered from the view of the last cycle: the view
+    # must already hold each change whose reply came back before the read was sent
+    srv, client, _ = served
+    hand = client.task("r_hand")
+    p0 = np.asarray(hand.get_state()["desired"])
+    try:
+        for i in range(40):
+            target = p0 + np.array([0.0, 0.0005 * (i % 7), 0.0])
+            hand.set_desired(target.tolist())
+            assert np.allclose(hand.get_desired(), target)
+            st = hand.get_state()
+            assert np.allclose(st["desired"], target) and st["ref_cycle"] <= st["cycle"]
+    finally:
+        hand.set_desired(p0.tolist())
+    assert "r_hand" in srv._watched  # its state is in the views now
+
+
+def test_a_status_read_is_one_cycle_not_a_mix(served):
+    srv, client, _ = served
+    seen = []
+    for _ in range(50):
+        s = client.status()
+        seen.append(s["cycle"])
+        assert s["refs_applied"] <= s["refs_received"]
+        assert s["cycle"] <= srv.stats.cycles
+    assert seen == sorted(seen) and seen[-1] > seen[0]
