@@ -212,8 +212,8 @@ class ControllerServer:
         autostart: start in the ``running`` state (else ``paused`` until a ``start``).
         on_cycle: called on the control thread after every cycle with ``(server, result)``.
         spin: [s] of each period's end spent busy-waiting for the deadline instead of
-            sleeping (real time only; see :data:`SPIN`); requests are still served while
-            it waits, and other threads get the interpreter at every switch interval.
+            sleeping (real time only; see :data:`SPIN`); requests are served while it
+            busy-waits, and one that arrives while it sleeps waits for it to wake.
     """
 
     def __init__(

@@ -120,8 +120,9 @@ def test_fuzzed_requests_and_frames(tmp_path):
           f"overruns per 10 000 cycles: {1e4 * overrun_rate:.0f} during the fuzz, "
           f"{1e4 * base_rate:.0f} before it, {summary['overruns_per_10k']:.0f} over the run")
     # "on time": the loop keeps its pace. A flood of requests (here ~500/s, each answered)
-    # does cost deadlines on a shared 2-core machine: zenoh's Python callbacks share the
-    # GIL and the cores with the loop (measured 30-40 % of the cycles late during the
-    # flood, 5-10 % before it; docs/benchmarks.md)
+    # does cost deadlines on a shared 2-core machine: the control thread parses and answers
+    # every one of them between cycles, and zenoh's threads share the two cores with it
+    # (measured 28-39 % of the cycles late during the flood, 8-12 % before it, on a loaded
+    # machine; docs/benchmarks.md)
     assert overrun_rate <= max(0.6, base_rate + 0.45)
     assert cycles > 0.5 * 1000 * wall  # the loop kept (at least half) its 1 kHz pace
