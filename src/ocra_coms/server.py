@@ -5,17 +5,30 @@ Threads and who touches what:
 * the **control thread** (:meth:`ControllerServer.start`) owns the controller, the model
   and the robot. Each cycle it applies the newest reference of every streamed task, reads
   the robot, computes, steps, records and hands a publication snapshot over. Between
-  cycles (while it waits for the next deadline) it executes queued requests. Nothing else
+  cycles (while it waits for the next deadline) it executes waiting requests. Nothing else
   ever mutates the controller, so a change never lands mid-cycle and a desired state is
-  applied whole or not at all.
-* zenoh's threads run the **callbacks**: a request is parsed (malformed ones are answered
-  with an error at once) and queued; a client liveliness change is noted. Callbacks never
-  block and never call into the controller. Reference frames run no Python on zenoh's
-  threads: they wait in zenoh's ring buffer, and the control thread drains it at the start
-  of each cycle, decoding each frame and keeping only each task's newest (latest-value
-  semantics: a slow loop skips stale frames, never queues them).
-* a **reply thread** sends replies, and a **publisher thread** sends the snapshots: a
-  slow or dead subscriber can delay them, never the loop.
+  applied whole or not at all. At the end of each cycle (and after requests changed
+  something) it builds a :class:`_View`, immutable: at two points inside the next cycle
+  it answers the cheap reads (``ping``, ``status``, a watched task's ``get_state``...) from
+  it, so that a read does not wait for the cycle to end; any other request taken there
+  waits for the gap (docs/protocol.md says what a read reflects).
+* requests and reference frames run no Python on zenoh's threads: both wait in zenoh's
+  own ring buffers. The control thread takes requests from theirs while it waits for the
+  next deadline (parse, execute, reply: one thread, no hand-over), and drains the
+  references at the start of each cycle, decoding each frame and keeping only each task's
+  newest (latest-value semantics: a slow loop skips stale frames, never queues them).
+  A reply travels with its query's QoS: to a client that sends its queries with
+  congestion control DROP (:class:`~ocra_coms.ControllerClient` does) it is handed to
+  zenoh without ever waiting; a query sent with BLOCK to a client whose link is full could
+  hold the loop until zenoh gives up on that link (docs/protocol.md).
+  Only the rare client liveliness changes run a Python callback on zenoh's thread.
+* a **publisher thread** sends the snapshots: a slow or dead subscriber can delay them,
+  never the loop.
+
+Why one thread does the request work: a Python thread that wants the interpreter while
+the loop busy-waits has to wait for the switch interval; a callback that parsed a request,
+a hand-over to the loop and one to a reply thread cost three such waits (``ping`` 0.70 ms,
+``status`` 1.6 ms against 0.14 ms for raw zenoh, docs/benchmarks.md).
 
 Timing: with ``realtime=True`` the loop keeps a fixed period (``1 / rate``), busy-waiting
 the end of each period (``spin``) rather than sleeping through it; a cycle that ends after
@@ -28,6 +41,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import dataclasses
 import math
 import sys
 import threading
@@ -66,6 +80,8 @@ from .tasktypes import (
 
 __all__ = ["ControllerServer", "ServerStats"]
 
+#: requests zenoh keeps for the loop (beyond it the oldest are dropped: their clients get
+#: no reply, which the Python client reports at once as ``ServerUnavailableError``)
 MAX_PENDING_REQUESTS = 256
 REF_QUEUE = 256  # reference frames zenoh keeps between two cycles (the oldest drop first)
 #: [s] of each period's end the real-time loop busy-waits instead of sleeping (default:
@@ -75,9 +91,21 @@ REF_QUEUE = 256  # reference frames zenoh keeps between two cycles (the oldest d
 #: overruns. Spinning costs one core; ``spin=0`` sleeps as long as it can.
 SPIN = 1.0
 MIN_SPIN = 2e-4  # [s] the shortest busy-wait before a deadline (sleep wake-up jitter)
-#: answered on zenoh's thread at once: they read counters only, never the controller
-CALLBACK_OPS = frozenset({"ping", "help"})
 SWITCH_INTERVAL = 2e-4  # [s] GIL switch interval while a server runs (default 5 ms)
+#: requests that change nothing; the others mark the published view stale
+READ_OPS = {
+    "server": frozenset({"ping", "help", "hello", "status", "model_info", "list_tasks",
+                         "dump_taskset"}),
+    "task": frozenset({"describe", "get_stiffness", "get_damping", "get_weight", "get_level",
+                       "get_priority", "is_active", "get_state", "get_desired", "get_error"}),
+}
+#: reads also answered *during* a cycle, from the view of the last completed one (the
+#: task ones for the tasks read in the last WATCH_CYCLES cycles, whose states the view holds)
+VIEW_OPS = {"server": frozenset({"ping", "help", "hello", "status"}),
+            "task": frozenset({"get_state", "get_desired", "get_error"})}
+WATCH_CYCLES = 2000
+MID_CYCLE_BUDGET = 0.4  # no read is answered mid-cycle once this share of the period is used
+MID_CYCLE_READS = 2  # at most this many requests taken at each of the two points in a cycle
 REQUEST_MARGIN = 1.5e-4  # [s] no new request is started this close to a deadline
 HIST_BINS = 100_000  # cycle-time histogram: 1 us bins up to 0.1 s
 ON_LOST = ("hold", "current", "deactivate")
@@ -113,11 +141,17 @@ class ServerStats:
     max_tau_ratio: float = 0.0
 
 
-class _Pending:
-    __slots__ = ("args", "op", "query", "rid", "task")
+class _View:
+    """What a read during a cycle sees: the server at the end of the last completed cycle
+    (and of the requests executed after it). Built by the control thread, never changed."""
 
-    def __init__(self, query: Any, op: str, args: dict, rid: Any, task: str | None) -> None:
-        self.query, self.op, self.args, self.rid, self.task = query, op, args, rid, task
+    __slots__ = ("cycle", "ref_errors", "run_state", "stats", "streams", "tasks", "time")
+
+    def __init__(self, cycle: int, time: float, run_state: str, stats: ServerStats,
+                 streams: dict[str, dict[str, Any]], ref_errors: dict[str, str],
+                 tasks: dict[str, dict[str, Any]]) -> None:
+        self.cycle, self.time, self.run_state, self.stats = cycle, time, run_state, stats
+        self.streams, self.ref_errors, self.tasks = streams, ref_errors, tasks
 
 
 class _Stream:
@@ -178,8 +212,8 @@ class ControllerServer:
         autostart: start in the ``running`` state (else ``paused`` until a ``start``).
         on_cycle: called on the control thread after every cycle with ``(server, result)``.
         spin: [s] of each period's end spent busy-waiting for the deadline instead of
-            sleeping (real time only; see :data:`SPIN`); requests are still served while
-            it waits, and other threads get the interpreter at every switch interval.
+            sleeping (real time only; see :data:`SPIN`); requests are served while it
+            busy-waits, and one that arrives while it sleeps waits for it to wake.
     """
 
     def __init__(
@@ -230,9 +264,13 @@ class ControllerServer:
         self._wake = threading.Event()
         self._quit = threading.Event()
         self._finished = threading.Event()
-        self._requests: collections.deque[_Pending] = collections.deque()
-        self._replies: collections.deque[tuple[Any, bytes]] = collections.deque()
-        self._reply_wake = threading.Event()
+        self._query_subs: list[Any] = []  # the queryables' ring buffers (control thread)
+        self._next_sub = 0
+        #: requests taken during a cycle that must wait for the gap after it (in order)
+        self._deferred: collections.deque[tuple[Any, Any]] = collections.deque()
+        self._watched: dict[str, int] = {}  # task -> last cycle a read asked for its state
+        self._view: _View | None = None
+        self._view_stale = True
         self._latest: dict[str, tuple[wire.Reference, int]] = {}
         self._ref_errors: dict[str, str] = {}
         self._gone_clients: list[str] = []
@@ -253,9 +291,6 @@ class ControllerServer:
         self._ref_sub: Any = None
         self._handlers = self._make_handlers()
         self._stop_requested_by: str | None = None
-        #: reply from the control thread itself, saving a thread hop (~0.2 ms); off by
-        #: default: a client that stops reading its replies could then stall the loop
-        self.direct_replies = False
 
     def _decimation(self, rate: float) -> int:
         if not rate or rate <= 0:
@@ -274,9 +309,15 @@ class ControllerServer:
         k = self.keys
         self._ref_sub = s.declare_subscriber(k.all_task_refs,
                                              zenoh.handlers.RingChannel(REF_QUEUE))
+        # requests wait in zenoh's ring buffers too: the loop takes them while it waits
+        # for its next deadline (no Python callback per request on zenoh's threads)
+        self._query_subs = [
+            s.declare_queryable(k.rpc, zenoh.handlers.RingChannel(MAX_PENDING_REQUESTS)),
+            s.declare_queryable(k.all_task_rpc,
+                                zenoh.handlers.RingChannel(MAX_PENDING_REQUESTS)),
+        ]
         self._zenoh_objects = [
-            s.declare_queryable(k.rpc, self._on_query),
-            s.declare_queryable(k.all_task_rpc, self._on_query),
+            *self._query_subs,
             # references wait in zenoh's own ring buffer (no Python runs per frame on
             # zenoh's threads, so a 1 kHz stream does not take the interpreter from the
             # loop); the control thread drains it at the start of every cycle
@@ -289,7 +330,6 @@ class ControllerServer:
         self._events_pub = s.declare_publisher(k.events)
         self._threads = [
             threading.Thread(target=self._loop, name="ocra-control", daemon=True),
-            threading.Thread(target=self._reply_loop, name="ocra-replies", daemon=True),
             threading.Thread(target=self._publish_loop, name="ocra-publish", daemon=True),
         ]
         for t in self._threads:
@@ -321,6 +361,8 @@ class ControllerServer:
         for t in self._threads:
             t.join(timeout=5.0)
         self._threads = []
+        self._refuse_requests()  # those that came after the loop's last look
+        self._query_subs = []
         for obj in self._zenoh_objects:
             with contextlib.suppress(Exception):
                 obj.undeclare()
@@ -335,38 +377,123 @@ class ControllerServer:
                 self.session.close()
             self.session = None
 
-    # ------------------------------------------------------------------ zenoh callbacks
-    def _on_query(self, query: zenoh.Query) -> None:
+    # ------------------------------------------------------------------ requests in, replies out
+    def _take_query(self) -> Any:
+        """The next waiting request, from either queryable in turn (None: none waits)."""
+        subs = self._query_subs
+        for _ in range(len(subs)):
+            sub = subs[self._next_sub]
+            self._next_sub = (self._next_sub + 1) % len(subs)
+            try:
+                query = sub.try_recv()
+            except Exception:  # undeclared while closing
+                continue
+            if query is not None:
+                return query
+        return None
+
+    def _parse(self, query: zenoh.Query) -> tuple[str | None, str, dict, Any] | bytes:
+        """``(task, op, args, id)`` of a request, or the error reply to a malformed one."""
+        self.stats.requests += 1
         try:
             key = str(query.key_expr)
             task = None if key == self.keys.rpc else self.keys.task_of(key, "rpc")
             payload = query.payload.to_bytes() if query.payload is not None else b""
             op, args, rid = wire.decode_request(payload)
         except ProtocolError as exc:
+            self.stats.request_errors += 1
+            return wire.error_reply("ProtocolError", str(exc))
+        except Exception as exc:  # whatever the bytes, the loop goes on
+            self.stats.request_errors += 1
+            return wire.error_reply("ProtocolError", f"unreadable request: {exc}")
+        return task, op, args, rid
+
+    def _execute(self, query: zenoh.Query, req: tuple[str | None, str, dict, Any] | bytes,
+                 ) -> None:
+        """Execute a parsed request and answer it (control thread, between cycles)."""
+        if isinstance(req, bytes):  # malformed: the error reply
+            self._reply(query, req)
+            return
+        task, op, args, rid = req
+        if op not in READ_OPS["task" if task is not None else "server"]:
+            self._view_stale = True  # the next cycle's readers must see this change
+        self._reply(query, self._answer(task, op, args, rid))
+
+    def _serve_reads(self, t0: float) -> None:
+        """Answer the reads that came during this cycle from the last view (control thread,
+        at two points inside a cycle); any other request waits for the gap, and so does
+        everything after it (a client's requests stay in order)."""
+        view = self._view
+        if view is None:
+            return
+        for _ in range(MID_CYCLE_READS):
+            if time.perf_counter() - t0 > MID_CYCLE_BUDGET * self.period:
+                return
+            query = self._take_query()
+            if query is None:
+                return
+            req = self._parse(query)
+            if self._deferred or isinstance(req, bytes) or not self._viewable(view, *req[:2]):
+                self._deferred.append((query, req))  # errors too: the gap pays for them
+                continue
+            task, op, args, rid = req
+            self._reply(query, self._answer(task, op, args, rid, view))
+
+    def _view_read(self, view: _View, task: str | None, op: str, args: dict) -> Any:
+        if task is None:  # status from the view; ping, help, hello read no run state
+            return self._status(view) if op == "status" else self._handlers["server"][op](args)
+        self._watched[task] = self.stats.cycles
+        state = view.tasks[task]
+        return state if op == "get_state" else state[op[4:]]  # get_desired, get_error
+
+    def _viewable(self, view: _View, task: str | None, op: str) -> bool:
+        if task is None:
+            return op in VIEW_OPS["server"]
+        return op in VIEW_OPS["task"] and task in view.tasks
+
+    def _make_view(self, with_tasks: bool = True) -> _View:
+        """The view of the server now (control thread; between cycles or at a cycle's end)."""
+        k = self.stats.cycles
+        tasks: dict[str, dict[str, Any]] = {}
+        for name, last in list(self._watched.items()) if with_tasks else ():
+            if k - last > WATCH_CYCLES or name not in self.controller.tasks:
+                del self._watched[name]
+                continue
+            tasks[name] = self._task_state(name)
+        streams = {n: {"client": st.client, "ttl": st.ttl, "on_lost": st.on_lost,
+                       "lost": st.lost} for n, st in self._streams.items()}
+        errors = dict(list(self._ref_errors.items())[-5:]) if self._ref_errors else {}
+        return _View(k, self.robot.time, self.run_state, dataclasses.replace(self.stats),
+                     streams, errors, tasks)
+
+    def _publish_view(self) -> None:
+        self._view = self._make_view()
+        self._view_stale = False
+
+    @staticmethod
+    def _reply(query: zenoh.Query, payload: bytes) -> None:
+        """Hand a reply to zenoh; it never waits for the client (see the module doc)."""
+        try:
+            query.reply(query.key_expr, payload, encoding=zenoh.Encoding.APPLICATION_JSON,
+                        express=True)
+        except Exception:  # the client is gone, or the session is closing
+            pass
+        finally:
+            with contextlib.suppress(Exception):
+                query.drop()
+
+    def _refuse_requests(self, why: str = "server stopped") -> None:
+        """Answer every waiting request with a ``BusyError`` (the loop has ended)."""
+        while self._deferred:
+            query, _ = self._deferred.popleft()
+            self._reply(query, wire.error_reply("BusyError", f"{why}; retry later"))
+        for _ in range(2 * MAX_PENDING_REQUESTS):
+            query = self._take_query()
+            if query is None:
+                return
             self.stats.requests += 1
             self.stats.request_errors += 1
-            self._send(query, wire.error_reply("ProtocolError", str(exc)))
-            return
-        except Exception as exc:  # never let a callback raise into zenoh
-            self._send(query, wire.error_reply("ProtocolError", f"unreadable request: {exc}"))
-            return
-        self.stats.requests += 1
-        if op in CALLBACK_OPS and task is None:  # read-only, no controller state
-            payload = self._answer(task, op, args, rid)
-            try:
-                query.reply(query.key_expr, payload, encoding=zenoh.Encoding.APPLICATION_JSON)
-                query.drop()
-            except Exception:
-                self._send(query, payload)
-            return
-        if len(self._requests) >= MAX_PENDING_REQUESTS or self._finished.is_set():
-            self.stats.request_errors += 1
-            why = "server stopped" if self._finished.is_set() else \
-                f"{MAX_PENDING_REQUESTS} requests already queued"
-            self._send(query, wire.error_reply("BusyError", f"{why}; retry later", rid=rid))
-            return
-        self._requests.append(_Pending(query, op, args, rid, task))
-        self._wake.set()
+            self._reply(query, wire.error_reply("BusyError", f"{why}; retry later"))
 
     def _drain_references(self) -> None:
         """Take every reference frame that arrived since the last cycle (control thread)."""
@@ -417,27 +544,6 @@ class ControllerServer:
             else:
                 self._alive_clients.add(cid)
 
-    def _send(self, query: Any, payload: bytes) -> None:
-        self._replies.append((query, payload))
-        self._reply_wake.set()
-
-    def _reply_loop(self) -> None:
-        while True:
-            self._reply_wake.wait(0.05)
-            self._reply_wake.clear()
-            while self._replies:
-                query, payload = self._replies.popleft()
-                try:
-                    query.reply(query.key_expr, payload,
-                                encoding=zenoh.Encoding.APPLICATION_JSON)
-                except Exception:
-                    pass
-                finally:
-                    with contextlib.suppress(Exception):
-                        query.drop()
-            if self._finished.is_set() and not self._replies and not self._requests:
-                return
-
     def _publish_loop(self) -> None:
         self._task_pubs: dict[str, Any] = {}
         while not (self._finished.is_set() and self._outbox is None):
@@ -484,11 +590,7 @@ class ControllerServer:
             traceback.print_exc()
         finally:
             self._finished.set()
-            self._serve_requests()  # answer what is still queued
-            while self._requests:
-                p = self._requests.popleft()
-                self._send(p.query, wire.error_reply("BusyError", "server stopped"))
-            self._reply_wake.set()
+            self._refuse_requests()
             self._pub_wake.set()
             with contextlib.suppress(Exception):
                 self.event("stopped", reason=self._stop_requested_by or "stop")
@@ -527,8 +629,12 @@ class ControllerServer:
                     deadline = end
             elif self.run_state == "running" and end - t0 > self.period:
                 self.stats.overruns += 1
+            if self.run_state == "running" or self._view_stale:
+                self._publish_view()  # what the reads during the next cycle see
 
     def _cycle(self, t0: float) -> None:
+        if self._view_stale:  # requests changed things after the last cycle
+            self._publish_view()
         st = self.stats
         st.cycles += 1
         k = st.cycles
@@ -539,10 +645,12 @@ class ControllerServer:
             self._ramps.advance(self.period)
         q, v = self.robot.state()
         self.model.update(q, v)
+        self._serve_reads(t0)
         try:
             result = self.controller.compute()
         except Exception as exc:  # a bug below: keep the robot safe and the server up
             result = self._safe_result(exc)
+        self._serve_reads(t0)
         tau = result.tau
         if not (result.ok and np.all(np.isfinite(tau))):
             st.fallbacks += 1
@@ -706,28 +814,25 @@ class ControllerServer:
 
     # ------------------------------------------------------------------ requests
     def _serve_requests(self, until: float | None = None, one: bool = True) -> int:
-        """Execute queued requests; with ``until`` (a ``perf_counter`` time) stop once it
+        """Execute waiting requests; with ``until`` (a ``perf_counter`` time) stop once it
         has passed, so that a flood of requests never delays the next cycle (the rest
         wait for the next gap between cycles; with ``one``, at least one is served)."""
         n = 0
-        while self._requests:
-            if until is not None and (n or not one) and time.perf_counter() > until:
-                return n
+        while until is None or not (n or not one) or time.perf_counter() <= until:
+            if self._deferred:
+                query, req = self._deferred.popleft()
+            else:
+                query = self._take_query()
+                if query is None:
+                    break
+                req = self._parse(query)
             n += 1
-            p = self._requests.popleft()
-            payload = self._answer(p.task, p.op, p.args, p.rid)
-            if self.direct_replies:  # one thread hop less (a slow client could block it)
-                try:
-                    p.query.reply(p.query.key_expr, payload,
-                                  encoding=zenoh.Encoding.APPLICATION_JSON)
-                    p.query.drop()
-                    continue
-                except Exception:
-                    pass
-            self._send(p.query, payload)
+            self._execute(query, req)
         return n
 
-    def _answer(self, task: str | None, op: str, args: dict, rid: Any) -> bytes:
+    def _answer(self, task: str | None, op: str, args: dict, rid: Any,
+                view: _View | None = None) -> bytes:
+        """Execute one request; with ``view``, a read answered from it (see VIEW_OPS)."""
         table = self._handlers["task" if task is not None else "server"]
         fn = table.get(op)
         if fn is None:
@@ -749,7 +854,10 @@ class ControllerServer:
                 "ProtocolError", f"{op}: unknown arguments {sorted(unknown)}; expected "
                 f"{sorted(allowed) if allowed else 'none'}", rid=rid)
         try:
-            result = fn(task, args) if task is not None else fn(args)
+            if view is not None:
+                result = self._view_read(view, task, op, args)
+            else:
+                result = fn(task, args) if task is not None else fn(args)
             return wire.encode_reply(result, rid=rid)
         except TaskSetError as exc:
             self.stats.request_errors += 1
@@ -823,14 +931,17 @@ class ControllerServer:
 
     def status(self) -> dict[str, Any]:
         """Run figures: state, cycles, overruns, timings, streams."""
-        st = self.stats
+        return self._status(self._make_view(with_tasks=False))
+
+    def _status(self, view: _View) -> dict[str, Any]:
+        st = view.stats
         n = min(st.cycles, self._cycle_times.size)
         ct = self._cycle_times[:n] if n else np.zeros(1)
         med, p95 = (float(x) for x in np.percentile(ct, (50, 95)))  # the last 4096 cycles
         with self._lock:
             alive = sorted(self._alive_clients)
         return {
-            "state": self.run_state, "cycle": st.cycles, "time": self.robot.time,
+            "state": view.run_state, "cycle": st.cycles, "time": view.time,
             "rate": self.rate, "realtime": self.realtime, "overruns": st.overruns,
             "fallbacks": st.fallbacks,
             "cycle_time_median": med, "cycle_time_p95": p95, "cycle_time_max": float(ct.max()),
@@ -838,13 +949,12 @@ class ControllerServer:
             "refs_received": st.refs_received, "refs_applied": st.refs_applied,
             "refs_superseded": st.refs_superseded, "ref_errors": st.ref_errors,
             "ref_latency_max_cycles": st.ref_latency_max,
-            "last_ref_errors": dict(list(self._ref_errors.items())[-5:]),
-            "run_state": self.run_state,
+            "last_ref_errors": view.ref_errors,
+            "run_state": view.run_state,
             "leases_expired": st.leases_expired, "compute_errors": st.compute_errors,
             "publish_skipped": st.publish_skipped,
             "max_tau_ratio": st.max_tau_ratio, "clients": alive,
-            "streams": {n: {"client": s.client, "ttl": s.ttl, "on_lost": s.on_lost,
-                            "lost": s.lost} for n, s in list(self._streams.items())},
+            "streams": view.streams,
             "controller": type(self.controller).__name__,
         }
 
@@ -973,6 +1083,11 @@ class ControllerServer:
         return self._task(name).active
 
     def _get_state(self, name: str, args: dict) -> dict[str, Any]:
+        state = self._task_state(name)
+        self._watched[name] = self.stats.cycles  # the views hold its state from now on
+        return state
+
+    def _task_state(self, name: str) -> dict[str, Any]:
         task = self._task(name)
         cur, des, err = read_task(task, self.model)
         seq, rc = self._applied.get(name, (0, 0))
