@@ -102,7 +102,8 @@ def build_server(args: argparse.Namespace) -> tuple[ControllerServer, dict[str, 
     q, v = robot.state()
     model.update(q, v)
     ctrl = CONTROLLERS[args.controller](model, solver=args.solver,
-                                        formulation=args.formulation, dt=dt)
+                                        formulation=args.formulation, dt=dt,
+                                        cycle_budget=args.cycle_budget)
     default = "fixed_base" if args.fixed_base else "standing"
     path = find_taskset(args.taskset or default)
     add_taskset(ctrl, path)
@@ -120,7 +121,8 @@ def build_server(args: argparse.Namespace) -> tuple[ControllerServer, dict[str, 
         state_rate=args.state_rate, task_state_rate=args.task_state_rate,
         recorder=recorder, info=info, spin=args.spin)
     meta = {"sim": sim, "taskset": str(path), "controller": args.controller,
-            "solver": args.solver, "formulation": args.formulation}
+            "solver": args.solver, "formulation": args.formulation,
+            "cycle_budget": args.cycle_budget}
     return server, meta
 
 
@@ -200,6 +202,10 @@ def _parser() -> argparse.ArgumentParser:
                    "or a qpsolvers backend)")
     p.add_argument("--formulation", default="reduced", choices=["full", "reduced"])
     p.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz]")
+    p.add_argument("--cycle-budget", type=_positive, default=None, metavar="SECONDS",
+                   help="wall time a controller cycle may take: no solve starts after it, a "
+                        "cascade returns the levels solved by then (default: none; see "
+                        "docs/formulation.md, Time bounds)")
     p.add_argument("--fixed-base", action="store_true", help="weld the root to the world")
     p.add_argument("--sim", choices=SIMS, default="mujoco",
                    help="mujoco (default) or integrated (the QP's own accelerations)")
@@ -263,6 +269,17 @@ def _stop_example(proc: Any) -> None:
             proc.wait(timeout=5.0)
         except Exception:
             proc.kill()
+
+
+def _positive(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds > 0, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected seconds > 0, got {text!r}")
+    return value
 
 
 def _load_config(path: str) -> dict[str, Any]:

@@ -77,3 +77,17 @@ def test_bad_taskset_is_a_clear_error(capsys):
     assert main(["--taskset", "no_such_set", "--sim", "integrated", "--listen",
                  endpoint()]) == 2
     assert "no_such_set" in capsys.readouterr().err
+
+
+def test_the_cycle_budget_option_reaches_the_controller(capsys):
+    from ocra_icub.server import build_server
+
+    assert parse_args([]).cycle_budget is None
+    args = parse_args(["--cycle-budget", "0.004", "--sim", "integrated", "--no-realtime",
+                       "--listen", endpoint()])
+    server, meta = build_server(args)
+    assert server.controller.cycle_budget == 0.004 and meta["cycle_budget"] == 0.004
+    for bad in ("0", "-1", "nan", "soon"):
+        with pytest.raises(SystemExit):
+            parse_args(["--cycle-budget", bad])
+        assert "expected seconds > 0" in capsys.readouterr().err
