@@ -21,7 +21,9 @@ predicted bounds) by the range-space method::
 so that ``H x + g + G^T lambda = 0`` and ``G x = e``; when that answer misses the tolerances
 below, up to two steps of iterative refinement with the same factors follow (the
 range-space method loses accuracy when ``H`` is ill-conditioned, as a regularisation of
-1e-6 makes it; refinement recovers it). It then
+1e-6 makes it; refinement recovers it). An answer that meets the tolerances only relative
+to the values (see below) is accepted after one such step, not before: the step usually
+brings it under the absolute ones. It then
 checks the other KKT conditions of the whole problem: the multiplier of every predicted row
 has the sign of an active inequality (``lambda >= 0`` at an upper side, ``<= 0`` at a lower
 side, up to ``dual_tol``), and every other row and bound holds (to ``tol``, or ``tol``
@@ -29,7 +31,7 @@ relative to the side's value when that is larger than 1: rounding grows with the
 For a convex QP these conditions characterise the minimiser.
 
 The kernels are plain loops compiled by numba on first use (cached on disk); they allocate
-nothing per call but the small ``k x n`` work arrays. ``fastmath`` is limited to
+nothing per call but the small ``n x (k + 1)`` and ``k x k`` work arrays. ``fastmath`` is limited to
 reassociation and contraction, so NaN and infinities propagate as in IEEE arithmetic: a NaN
 anywhere in the data makes a check fail.
 """
@@ -187,6 +189,25 @@ def _backward(L: np.ndarray, z: np.ndarray) -> None:
 
 
 @njit(cache=True, fastmath=_FAST)
+def _forward_columns(L: np.ndarray, Y: np.ndarray) -> None:
+    """``Y <- L^-1 Y`` for every column of ``Y`` (n x c) at once (``L`` lower triangular).
+
+    Row ``i`` of the result is row ``i`` of ``Y`` minus a combination of the rows above
+    it: the innermost loop runs along a row of ``Y`` (all right-hand sides), contiguous and
+    without a reduction, which the compiler vectorises; one right-hand side at a time
+    (:func:`_forward`) is a dot product per entry, latency-bound."""
+    n, c = Y.shape
+    for i in range(n):
+        for p in range(i):
+            lip = L[i, p]
+            for r in range(c):
+                Y[i, r] -= lip * Y[p, r]
+        d = 1.0 / L[i, i]
+        for r in range(c):
+            Y[i, r] *= d
+
+
+@njit(cache=True, fastmath=_FAST)
 def _within_scaled(
     C: np.ndarray, l: np.ndarray, u: np.ndarray, lb: np.ndarray, ub: np.ndarray,
     A: np.ndarray, b: np.ndarray, x: np.ndarray, tol: float,
@@ -227,12 +248,13 @@ def _within_scaled(
 @njit(cache=True, fastmath=_FAST)
 def _refine(
     H: np.ndarray, g: np.ndarray, A: np.ndarray, C: np.ndarray, rows: np.ndarray,
-    bounds: np.ndarray, e: np.ndarray, L: np.ndarray, Yt: np.ndarray, S: np.ndarray,
+    bounds: np.ndarray, e: np.ndarray, L: np.ndarray, Y: np.ndarray, S: np.ndarray,
     x: np.ndarray, lam: np.ndarray,
 ) -> None:
     """One step of iterative refinement of ``(x, lambda)`` with the factors ``L`` (of
-    ``H``), ``Yt`` (``(L^-1 G^T)^T``) and ``S`` (of ``Y^T Y``): the correction solves the KKT
-    system for the residuals ``r1 = -(g + H x + G^T lambda)``, ``r2 = e - G x``."""
+    ``H``), ``Y`` (``L^-1 G^T`` in its first ``k`` columns) and ``S`` (of ``Y^T Y``): the
+    correction solves the KKT system for the residuals ``r1 = -(g + H x + G^T lambda)``,
+    ``r2 = e - G x``."""
     n = x.shape[0]
     k = lam.shape[0]
     n_eq = A.shape[0]
@@ -265,14 +287,15 @@ def _refine(
     _forward(L, r1)
     dlam = np.empty(k)
     for r in range(k):
-        s = -r2[r]
-        for p in range(n):
-            s += Yt[r, p] * r1[p]
-        dlam[r] = s
+        dlam[r] = -r2[r]
+    for p in range(n):
+        rp = r1[p]
+        for r in range(k):
+            dlam[r] += Y[p, r] * rp
     _forward(S, dlam)
     _backward(S, dlam)
     dx = np.empty(n)
-    _primal(L, Yt, r1, dlam, dx)
+    _primal(L, Y, r1, dlam, dx)
     for i in range(n):
         x[i] += dx[i]
     for r in range(k):
@@ -311,15 +334,15 @@ def _most_violated(
 
 
 @njit(cache=True, fastmath=_FAST)
-def _primal(L: np.ndarray, Yt: np.ndarray, w: np.ndarray, lam: np.ndarray,
+def _primal(L: np.ndarray, Y: np.ndarray, w: np.ndarray, lam: np.ndarray,
             x: np.ndarray) -> None:
-    """``x = L^-T (w - Y lambda)``."""
+    """``x = L^-T (w - Y lambda)`` (``Y``: ``L^-1 G^T`` in its first ``k`` columns)."""
+    k = lam.shape[0]
     for i in range(x.shape[0]):
-        x[i] = w[i]
-    for r in range(lam.shape[0]):
-        lr = lam[r]
-        for p in range(x.shape[0]):
-            x[p] -= Yt[r, p] * lr
+        t = w[i]
+        for r in range(k):
+            t -= Y[i, r] * lam[r]
+        x[i] = t
     _backward(L, x)
 
 
@@ -358,58 +381,55 @@ def solve_on_active_set(
     k = n_eq + k_in + k_b
     if k > n:
         return TOO_MANY_ROWS, 0.0, 0.0, 0, 0, 0, -1, 0.0
-    # the active constraints G x = e, G's rows in Yt
-    Yt = np.zeros((k, n))
+    # the active constraints G x = e: G^T in the first k columns of Y, -g in the last
+    Y = np.zeros((n, k + 1))
     e = np.empty(k)
     for r in range(n_eq):
-        Yt[r, :] = A[r, :]
+        for p in range(n):
+            Y[p, r] = A[r, p]
         e[r] = b[r]
     for r in range(k_in):
         i = rows[r]
-        Yt[n_eq + r, :] = C[i, :]
+        for p in range(n):
+            Y[p, n_eq + r] = C[i, p]
         e[n_eq + r] = l[i] if row_side[r] < 0.0 else u[i]
     for r in range(k_b):
         j = bounds[r]
-        Yt[n_eq + k_in + r, j] = 1.0
+        Y[j, n_eq + k_in + r] = 1.0
         e[n_eq + k_in + r] = lb[j] if bound_side[r] < 0.0 else ub[j]
+    for p in range(n):
+        Y[p, k] = -g[p]
     for r in range(n_eq, k):
         if not abs(e[r]) < math.inf:
             return INFINITE_SIDE, 0.0, 0.0, 0, 0, 0, -1, 0.0
     if not _cholesky(H, L):
         return NOT_POSITIVE_DEFINITE, 0.0, 0.0, 0, 0, 0, -1, 0.0
-    w = np.empty(n)
-    for i in range(n):
-        w[i] = -g[i]
-    _forward(L, w)
-    for r in range(k):
-        _forward(L, Yt[r])
-    # S lambda = Y^T w - e with S = Y^T Y (lower triangle, then its Cholesky in place)
-    S = np.zeros((k, k))
+    # Y <- L^-1 [G^T, -g]: its last column is w = -L^-1 g
+    _forward_columns(L, Y)
+    w = Y[:, k].copy()
+    # S lambda = Y^T w - e with S = Y^T Y: one BLAS product gives both (its last column is
+    # Y^T w), then S's Cholesky in place
+    YtY = np.dot(Y.T, Y)
+    S = YtY[:k, :k]
     lam = np.empty(k)
     for r in range(k):
-        s = -e[r]
-        for p in range(n):
-            s += Yt[r, p] * w[p]
-        lam[r] = s
-        for c in range(r + 1):
-            t = 0.0
-            for p in range(n):
-                t += Yt[r, p] * Yt[c, p]
-            S[r, c] = t
+        lam[r] = YtY[r, k] - e[r]
     if not _cholesky(S, S):
         return DEPENDENT_ROWS, 0.0, 0.0, 0, 0, 0, -1, 0.0
     _forward(S, lam)
     _backward(S, lam)
     # x = L^-T (w - Y lambda)
-    _primal(L, Yt, w, lam, x)
+    _primal(L, Y, w, lam, x)
     for attempt in range(_REFINEMENTS + 1):
         worst, worst_b, residual, n_act, n_bact, n_near = check_solution(
             C, l, u, lb, ub, A, b, x, active_tol, margin,
             slack, act_rows, act_side, act_bounds, act_bound_side, near_rows,
         )
-        if (worst >= -tol and worst_b >= -tol and residual <= tol) or _within_scaled(
-            C, l, u, lb, ub, A, b, x, tol
-        ):
+        if worst >= -tol and worst_b >= -tol and residual <= tol:
+            break
+        # within tol relative to the values: accepted once a step of refinement has tried
+        # to meet the absolute tol (it usually does, at the cost of one step)
+        if attempt > 0 and _within_scaled(C, l, u, lb, ub, A, b, x, tol):
             break
         # still far off after one refinement: a constraint that is really violated
         genuine = attempt > 0 and (worst < -_ROUNDING * tol or worst_b < -_ROUNDING * tol)
@@ -418,7 +438,7 @@ def solve_on_active_set(
             return VIOLATED, 0.0, 0.0, 0, 0, 0, culprit, side
         # a step of iterative refinement with the same factors (the range-space method
         # loses accuracy when H or G H^-1 G^T is ill-conditioned)
-        _refine(H, g, A, C, rows, bounds, e, L, Yt, S, x, lam)
+        _refine(H, g, A, C, rows, bounds, e, L, Y, S, x, lam)
     wrong = -1
     most = -dual_tol
     for r in range(n_eq, k):
