@@ -23,6 +23,7 @@ import warnings
 from collections.abc import Hashable, Sequence
 
 import numpy as np
+from numba import njit
 
 from ..problem import QPProblem
 from ..solvers.kkt import DEPENDENT_ROWS, NOT_POSITIVE_DEFINITE, TOO_MANY_ROWS
@@ -57,18 +58,48 @@ def stage_problem(
     return QPProblem(H=H, g=g, A=E, b=e, C=base.C, l=base.l, u=base.u, lb=base.lb, ub=base.ub)
 
 
+@njit(cache=True)
+def _fill_cost(H0: np.ndarray, g0: np.ndarray, A: np.ndarray, w: np.ndarray, r: np.ndarray,
+               WA: np.ndarray, H: np.ndarray, g: np.ndarray) -> None:
+    """``H = H0 + A^T diag(w) A`` and ``g = g0 - A^T diag(w) r`` in one compiled call: the
+    weighted rows into ``WA``, their normal matrix by one BLAS product, the rest in loops
+    (from Python the same takes five NumPy calls and two temporaries, whose overhead is
+    most of the time at these sizes)."""
+    m, n = A.shape
+    if m == 0:
+        for p in range(n):
+            g[p] = g0[p]
+            for q in range(n):
+                H[p, q] = H0[p, q]
+        return
+    for i in range(m):
+        wi = w[i]
+        for p in range(n):
+            WA[i, p] = wi * A[i, p]
+    N = np.dot(WA.T, A)
+    for p in range(n):
+        for q in range(n):
+            H[p, q] = H0[p, q] + N[p, q]
+        g[p] = g0[p]
+    for i in range(m):
+        ri = r[i]
+        for p in range(n):
+            g[p] -= WA[i, p] * ri
+
+
 class _StageBuffers:
     """A stage problem's own arrays, refilled every call (the base arrays are shared)."""
 
-    __slots__ = ("E", "H", "base", "e", "g", "qp")
+    __slots__ = ("E", "H", "WA", "base", "e", "g", "qp")
 
-    def __init__(self, base: QPProblem, n_e: int) -> None:
+    def __init__(self, base: QPProblem, n_e: int, m: int) -> None:
         n = base.n
         self.base = base
         self.H = np.empty((n, n))
         self.g = np.empty(n)
         self.E = np.empty((n_e, n))
         self.e = np.empty(n_e)
+        self.WA = np.empty((m, n))  # the stage's cost rows times their weights
         self.qp = QPProblem(H=self.H, g=self.g, A=self.E, b=self.e, C=base.C, l=base.l,
                             u=base.u, lb=base.lb, ub=base.ub)
 
@@ -103,17 +134,16 @@ class PredictedStages:
         the stage's predictor keeps its buffers)."""
         base = problem.base
         n_eq = base.A.shape[0]
-        n_e = n_eq + sum(B.shape[0] for B, _ in held)
-        buf = self._buffers.get(key)
-        if buf is None or buf.base is not base or buf.E.shape[0] != n_e:
-            buf = self._buffers[key] = _StageBuffers(base, n_e)
+        n_e = n_eq
+        for B, _ in held:
+            n_e += B.shape[0]
         A, w = problem.A[rows], problem.w[rows]
         r = problem.r[rows] if targets is None else targets
-        WA = A * w[:, None]
-        np.dot(WA.T, A, out=buf.H)
-        buf.H += base.H
-        np.dot(WA.T, r, out=buf.g)
-        np.subtract(base.g, buf.g, out=buf.g)
+        buf = self._buffers.get(key)
+        if (buf is None or buf.base is not base or buf.E.shape[0] != n_e
+                or buf.WA.shape[0] != A.shape[0]):
+            buf = self._buffers[key] = _StageBuffers(base, n_e, A.shape[0])
+        _fill_cost(base.H, base.g, A, w, r, buf.WA, buf.H, buf.g)
         if n_e:
             E, e = buf.E, buf.e
             E[:n_eq] = base.A
@@ -153,14 +183,14 @@ class PredictedStages:
 
     def solve(self, key: Hashable, qp: QPProblem) -> tuple[np.ndarray, float] | None:
         """``(x, primal residual)`` of stage ``key`` on its predicted active set, or None."""
-        predictor = self._predictor(key)
-        sol = predictor.solve(qp)
-        if sol is None:
-            if predictor.first_code in _STRUCTURAL:
-                self._pause = self._next_pause
-                self._next_pause = min(2 * self._next_pause, _MAX_PAUSE)
-            return None
-        return sol.x, sol.primal_residual
+        predictor = self._predictors.get(key)
+        if predictor is None:
+            predictor = self._predictor(key)
+        found = predictor.solve_x(qp)
+        if found is None and predictor.first_code in _STRUCTURAL:
+            self._pause = self._next_pause
+            self._next_pause = min(2 * self._next_pause, _MAX_PAUSE)
+        return found
 
     def answered(self, predicted: bool) -> None:
         """Count a call; a predicted one ends the pause back-off."""

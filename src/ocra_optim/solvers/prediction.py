@@ -62,8 +62,8 @@ ActiveSet = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 class _Activity:
     """Output buffers of one check: slacks, active rows and bounds with their sides."""
 
-    __slots__ = ("bound_side", "bounds", "n_act", "n_bact", "n_near", "near", "row_side",
-                 "rows", "slack")
+    __slots__ = ("bound_side", "bounds", "buffers", "n_act", "n_bact", "n_near", "near",
+                 "row_side", "rows", "slack")
 
     def __init__(self, n: int, m: int) -> None:
         self.slack = np.zeros(m)
@@ -73,9 +73,11 @@ class _Activity:
         self.bound_side = np.zeros(n)
         self.near = np.zeros(m, dtype=np.intp)
         self.n_act = self.n_bact = self.n_near = 0
+        self.buffers = (self.slack, self.rows, self.row_side, self.bounds, self.bound_side,
+                        self.near)
 
     def outputs(self) -> tuple[np.ndarray, ...]:
-        return (self.slack, self.rows, self.row_side, self.bounds, self.bound_side, self.near)
+        return self.buffers
 
 
 class _Duals:
@@ -166,42 +168,62 @@ class ActiveSetPredictor:
         primal active-set method; every answer is checked in full, so a wrong guess costs
         time, never accuracy).
         """
-        self._prepare(p)
-        held = self.held
-        if held is None:
-            self.last_code = self.first_code = -1
-            return None
         t0 = time.perf_counter()
-        act = self._next
-        x = np.empty(p.n)
-        m = p.n_in
-        lb = p.lb if p.lb is not None else _NONE
-        ub = p.ub if p.ub is not None else _NONE
-        for update in range(self.max_updates + 1):
-            (code, residual, objective, act.n_act, act.n_bact, act.n_near, culprit,
-             side) = solve_on_active_set(
-                p.H, p.g, p.A, p.b, p.C, p.l, p.u, lb, ub, *held, self.tol, self.dual_tol,
-                self.active_tol, self.margin, self._L, x, *act.outputs(), self._lam,
-            )
-            if update == 0:
-                self.first_code = code
-            if code == OK or culprit < 0 or update == self.max_updates:
-                break
-            held = _changed(held, code, culprit, side, m)
-            if held is None:
-                break
-        self.last_code = code
-        if code != OK:
+        found = self._predict(p)
+        if found is None:
             return None
-        self.held = held
-        self.updates = update
-        self.remember_check()
+        x, residual, objective = found
+        held, update = self.held, self.updates
+        assert held is not None
         rows, bounds = held[0], held[2]
         k = p.n_eq + rows.shape[0] + bounds.shape[0]
         duals = _Duals(self._lam[:k].copy(), rows, bounds, p.n_eq, p.n_in, p.n,
                        p.lb is not None or p.ub is not None)
         return QPSolution(x, SolveStatus.SOLVED, update, residual, time.perf_counter() - t0,
                           objective, "", duals_from=duals)
+
+    def solve_x(self, p: QPProblem) -> tuple[np.ndarray, float] | None:
+        """:meth:`solve` for a caller that needs only the minimiser: ``(x, primal
+        residual)`` or None, with the same checks and the same learning, but no
+        :class:`~ocra_optim.QPSolution`, duals or timing (a cascade makes one such call per
+        stage and cycle)."""
+        found = self._predict(p)
+        return None if found is None else (found[0], found[1])
+
+    def _predict(self, p: QPProblem) -> tuple[np.ndarray, float, float] | None:
+        """The loop of :meth:`solve`: ``(x, residual, objective)`` of an accepted
+        prediction (the held set, :attr:`updates` and the activity updated), or None."""
+        self._prepare(p)
+        held = self.held
+        if held is None:
+            self.last_code = self.first_code = -1
+            return None
+        act = self._next
+        x = np.empty(p.n)
+        lb = p.lb if p.lb is not None else _NONE
+        ub = p.ub if p.ub is not None else _NONE
+        outputs = act.buffers
+        for update in range(self.max_updates + 1):
+            (code, residual, objective, act.n_act, act.n_bact, act.n_near, culprit,
+             side) = solve_on_active_set(
+                p.H, p.g, p.A, p.b, p.C, p.l, p.u, lb, ub, *held, self.tol, self.dual_tol,
+                self.active_tol, self.margin, self._L, x, *outputs, self._lam,
+            )
+            if update == 0:
+                self.first_code = code
+            if code == OK or culprit < 0 or update == self.max_updates:
+                break
+            changed = _changed(held, code, culprit, side, p.n_in)
+            if changed is None:
+                break
+            held = changed
+        self.last_code = code
+        if code != OK:
+            return None
+        self.held = held
+        self.updates = update
+        self.remember_check()
+        return x, residual, objective
 
     # ------------------------------------------------------------------ learn
     def check(self, p: QPProblem, x: np.ndarray) -> tuple[float, float, float]:
