@@ -119,3 +119,36 @@ def test_check_solution_reports_slacks_and_residuals() -> None:
     assert sorted(rows[:n_act]) == [2, 5] and n_bact == 0
     assert dict(zip(rows[:n_act], row_side[:n_act], strict=True)) == {2: -1.0, 5: 1.0}
     assert set(near[:n_near]) == set(np.nonzero(slack < 0.1)[0])
+
+
+def test_a_dependent_held_row_is_named() -> None:
+    """Row 2 of C is row 0 plus row 1: the Cholesky of G H^-1 G^T stops at its pivot, and
+    the kernel names it (its position among the held rows) for the predictor to drop; an
+    equality that depends on the other equalities is not named (-1)."""
+    H = np.eye(3)
+    g = np.array([-1.0, -1.0, -1.0])
+    C = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]])
+    l, u = np.full(3, -np.inf), np.array([0.5, 0.5, 1.0])
+    (code, *_, culprit, _side), _, _ = _solve(H, g, np.zeros((0, 3)), np.zeros(0), C, l, u,
+                                              rows=[0, 1, 2], sides=[1.0, 1.0, 1.0])
+    assert code == kkt.DEPENDENT_ROWS and culprit == 2
+    A = np.array([[1.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
+    (code, *_, culprit, _side), _, _ = _solve(H, g, A, np.array([0.5, 1.0]))
+    assert code == kkt.DEPENDENT_ROWS and culprit == -1
+
+
+@pytest.mark.parametrize("n", [1, 7, 56])
+def test_cholesky_and_the_multi_column_solve_match_numpy(n: int) -> None:
+    rng = np.random.default_rng(n)
+    B = rng.standard_normal((n + 3, n))
+    H = B.T @ B + 1e-3 * np.eye(n)
+    L = np.zeros((n, n))
+    assert kkt._cholesky(H, L) == -1
+    ref = np.linalg.cholesky(H)
+    np.testing.assert_allclose(np.tril(L), ref, rtol=1e-10, atol=1e-12)
+    Y = rng.standard_normal((n, 5))
+    want = np.linalg.solve(ref, Y)
+    kkt._forward_columns(L, Y)
+    np.testing.assert_allclose(Y, want, rtol=1e-9, atol=1e-10)
+    H[n // 2, n // 2] = -1.0
+    assert kkt._cholesky(H, L) >= 0

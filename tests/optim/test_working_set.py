@@ -262,3 +262,20 @@ def test_a_degenerate_active_set_is_held_by_its_independent_part() -> None:
             assert ws.stage == ("subset" if cycle == 0 else "predicted"), backend
         held_rows = ws.predictor.held[0]
         assert 0 < held_rows.shape[0] <= 3  # independent: at most 3 rows on 3 unknowns
+
+
+def test_a_held_row_that_depends_on_the_others_leaves_the_held_set() -> None:
+    """A prediction that holds a row dependent on the other held rows (a singular
+    G H^-1 G^T) drops it and answers, instead of giving up."""
+    from ocra_optim import ActiveSetPredictor
+
+    C = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]])
+    problem = QPProblem(H=np.eye(3), g=np.array([-1.0, -1.0, -1.0]), C=C,
+                        l=np.full(3, -np.inf), u=np.array([0.5, 0.5, 1.0]))
+    predictor = ActiveSetPredictor()
+    assert predictor.solve(problem) is None  # nothing held yet (and the sizes are set)
+    predictor.held = (np.array([0, 1, 2]), np.ones(3), np.zeros(0, dtype=np.intp), np.zeros(0))
+    sol = predictor.solve(problem)
+    assert sol is not None and predictor.first_code == 4 and predictor.updates == 1
+    np.testing.assert_allclose(sol.x, [0.5, 0.5, 1.0], atol=1e-12)
+    assert predictor.held[0].tolist() == [0, 1]

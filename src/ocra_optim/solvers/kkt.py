@@ -147,15 +147,23 @@ def check_solution(
 
 
 @njit(cache=True, fastmath=_FAST)
-def _cholesky(H: np.ndarray, L: np.ndarray) -> bool:
-    """``H = L L^T`` into the lower triangle of ``L``; False if ``H`` is not positive definite."""
+def _cholesky(H: np.ndarray, L: np.ndarray) -> int:
+    """``H = L L^T`` into the lower triangle of ``L`` (``L`` may be ``H``: in place).
+
+    Returns -1, or the first column ``j`` whose pivot is not positive (``H`` is not
+    positive definite; for a Gram matrix, row ``j`` depends on the rows before it).
+
+    Compiled loops, not LAPACK: at the sizes of a control cycle (n = 56) ``dpotrf`` took
+    7.9 us through ``scipy.linalg.lapack`` and 9.0 us called from compiled code, these loops
+    6.4 us (same machine, same hour); ``dtrsm`` for the 26 right-hand sides of a cascade
+    level 8.1 us against 8.2 us for :func:`_forward_columns`."""
     n = H.shape[0]
     for j in range(n):
         s = H[j, j]
         for p in range(j):
             s -= L[j, p] * L[j, p]
         if not s > 0.0:  # also NaN
-            return False
+            return j
         d = math.sqrt(s)
         L[j, j] = d
         for i in range(j + 1, n):
@@ -163,7 +171,7 @@ def _cholesky(H: np.ndarray, L: np.ndarray) -> bool:
             for p in range(j):
                 t -= L[i, p] * L[j, p]
             L[i, j] = t / d
-    return True
+    return -1
 
 
 @njit(cache=True, fastmath=_FAST)
@@ -369,7 +377,10 @@ def solve_on_active_set(
     Returns ``(code, residual, objective, active rows, active bounds, near rows, culprit,
     side)``: ``code`` is :data:`OK` when ``x`` is the minimiser of the whole problem,
     otherwise why not. For :data:`WRONG_SIGN` ``culprit`` is the position, among the held
-    rows then the held bounds, of the most wrongly signed multiplier; for :data:`VIOLATED`
+    rows then the held bounds, of the most wrongly signed multiplier; for
+    :data:`DEPENDENT_ROWS` the position of the first held row or bound that depends
+    linearly on the equalities and the ones before it (-1 when an equality does); for
+    :data:`VIOLATED`
     the most violated row of ``C`` (``0..m-1``) or bound (``m + j``) and the ``side`` it
     violates (+1 upper, -1 lower); -1 when there is none to name (an equality or
     numerical failure).
@@ -402,7 +413,7 @@ def solve_on_active_set(
     for r in range(n_eq, k):
         if not abs(e[r]) < math.inf:
             return INFINITE_SIDE, 0.0, 0.0, 0, 0, 0, -1, 0.0
-    if not _cholesky(H, L):
+    if _cholesky(H, L) >= 0:
         return NOT_POSITIVE_DEFINITE, 0.0, 0.0, 0, 0, 0, -1, 0.0
     # Y <- L^-1 [G^T, -g]: its last column is w = -L^-1 g
     _forward_columns(L, Y)
@@ -414,8 +425,10 @@ def solve_on_active_set(
     lam = np.empty(k)
     for r in range(k):
         lam[r] = YtY[r, k] - e[r]
-    if not _cholesky(S, S):
-        return DEPENDENT_ROWS, 0.0, 0.0, 0, 0, 0, -1, 0.0
+    dependent = _cholesky(S, S)
+    if dependent >= 0:  # name it when it is a held row or bound: dropping it is the next guess
+        culprit = dependent - n_eq if dependent >= n_eq else -1
+        return DEPENDENT_ROWS, 0.0, 0.0, 0, 0, 0, culprit, 0.0
     _forward(S, lam)
     _backward(S, lam)
     # x = L^-T (w - Y lambda)

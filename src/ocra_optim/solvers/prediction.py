@@ -47,7 +47,15 @@ from scipy.optimize import nnls
 
 from ..problem import QPProblem
 from ..solution import QPSolution, SolveStatus
-from .kkt import OK, VIOLATED, WRONG_SIGN, check_solution, solve_on_active_set, warm_up
+from .kkt import (
+    DEPENDENT_ROWS,
+    OK,
+    VIOLATED,
+    WRONG_SIGN,
+    check_solution,
+    solve_on_active_set,
+    warm_up,
+)
 
 __all__ = ["ActiveSetPredictor"]
 
@@ -165,8 +173,10 @@ class ActiveSetPredictor:
         When the held set is wrong by a little, up to ``max_updates`` changes are tried
         before giving up, each one solve: the most violated row or bound joins the held set,
         or the held one with the most wrongly signed multiplier leaves it (the steps of a
-        primal active-set method; every answer is checked in full, so a wrong guess costs
-        time, never accuracy).
+        primal active-set method), or a held one that depends linearly on the equalities
+        and the held ones before it leaves it (it adds no constraint; holding it makes the
+        system singular). Every answer is checked in full, so a wrong guess costs time,
+        never accuracy.
         """
         t0 = time.perf_counter()
         found = self._predict(p)
@@ -325,10 +335,10 @@ def _independent(
 def _changed(held: ActiveSet, code: int, culprit: int, side: float,
              m: int) -> ActiveSet | None:
     """``held`` with the culprit of a failed prediction added (violated) or removed (wrong
-    sign); None when that would repeat itself."""
+    sign, dependent); None when that would repeat itself."""
     rows, row_side, bounds, bound_side = held
     k_r = rows.shape[0]
-    if code == WRONG_SIGN:
+    if code in (WRONG_SIGN, DEPENDENT_ROWS):
         if culprit < k_r:
             return (np.delete(rows, culprit), np.delete(row_side, culprit), bounds,
                     bound_side)
