@@ -20,11 +20,18 @@ phase the median and the 95th percentile in microseconds:
 The ``predicted`` column is the share of cycles answered by the predicted active set (see
 ``docs/formulation.md``); ``--predict on off`` runs each configuration with and without it.
 The baseline of the ratio column is the first configuration of the same run (the machines
-are shared and noisy: compare side by side). ``--json`` prints one JSON object instead;
-``--plot FILE`` draws every cycle's time, the cycles the backend answered marked.
+are shared and noisy: compare side by side). ``--rounds N`` runs every configuration N
+times, round-robin (one round: each configuration once, in order), and reports the median
+over the rounds of each figure; the ratio is taken within each round (against that round's
+first configuration) and shown as its median and range: a load change that lasts seconds
+then moves one round, not one configuration. ``--json`` prints one JSON object instead;
+``--plot FILE`` draws every cycle's time (of the last round), the cycles the backend
+answered marked.
 
     python bench/cycle.py                       # WOCRA, all installed solvers, both formulations
     python bench/cycle.py --controllers wocra hocra hybrid --solvers daqp
+    python bench/cycle.py --controllers wocra hocra hybrid --solvers daqp \\
+        --formulations reduced --rounds 5
     python bench/cycle.py --solvers daqp --formulations reduced --cycles 5000
     python bench/cycle.py --solvers daqp --formulations reduced --predict on off
     python bench/cycle.py --solvers daqp --formulations reduced --predict on off \\
@@ -159,52 +166,89 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cycles", type=int, default=2000)
     parser.add_argument("--predict", nargs="*", default=["on"], choices=["on", "off"],
                         help="solve on the predicted active set first (WOCRA; default on)")
+    parser.add_argument("--rounds", type=int, default=1,
+                        help="run the configurations this many times, round-robin, and "
+                             "report medians over the rounds (default 1)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--plot", metavar="PNG", help="plot the cycle times to this file")
     args = parser.parse_args(argv)
     installed = available_solvers()
     solvers = args.solvers or [s for s in ("daqp", "proxsuite", "quadprog") if s in installed]
-    results = {}
-    runs: dict[str, dict[str, object]] = {}
+    configs = []
     for controller in args.controllers:
         for solver in solvers:
             for formulation in args.formulations:
                 for predict in args.predict:
-                    out = run(controller, solver, formulation, args.cycles,
-                              predict=predict == "on")
                     name = f"{controller}/{solver}/{formulation}"
                     if len(args.predict) > 1 or predict == "off":
                         name += f"/predict-{predict}"
-                    runs[name] = out
-                    results[name] = {
-                        **summarize(out["samples"]),
-                        "fallbacks": out["fallbacks"],
-                        "com_rms_mm": out["com_rms_mm"],
-                        "predicted_pct": out["predicted_pct"],
-                    }
+                    configs.append((name, controller, solver, formulation, predict == "on"))
+    rounds: dict[str, list[dict[str, object]]] = {name: [] for name, *_ in configs}
+    runs: dict[str, dict[str, object]] = {}
+    for _round in range(max(1, args.rounds)):
+        for name, controller, solver, formulation, predict in configs:
+            out = run(controller, solver, formulation, args.cycles, predict=predict)
+            runs[name] = out
+            rounds[name].append({
+                **summarize(out["samples"]),
+                "fallbacks": out["fallbacks"],
+                "com_rms_mm": out["com_rms_mm"],
+                "predicted_pct": out["predicted_pct"],
+            })
+    results = combine(rounds)
     if args.plot:
         plot_cycles(runs, args.plot)
     if args.json:
-        json.dump({"cycles": args.cycles, "configurations": results}, sys.stdout, indent=1)
+        json.dump({"cycles": args.cycles, "rounds": max(1, args.rounds),
+                   "configurations": results}, sys.stdout, indent=1)
         print()
         return 0
-    base = next(iter(results.values()))["cycle"]["median_us"]
     width = max(28, *(len(name) + 1 for name in results))
     head = f"{'configuration':<{width}}" + "".join(f"{p + ' med/p95':>18}" for p in PHASES)
+    several = args.rounds > 1
     print(f"iCub standing, {args.cycles} cycles, microseconds; ratio = cycle median / first row;"
-          " predicted = cycles answered by the predicted active set")
-    print(head + f"{'ratio':>8}{'CoM rms mm':>12}{'fallbacks':>10}{'predicted':>11}"
-          "  levels med/p95")
+          " predicted = cycles answered by the predicted active set"
+          + (f"; medians over {args.rounds} rounds, ratio range in brackets" if several else ""))
+    print(head + f"{'ratio':>8}" + (f"{'range':>13}" if several else "")
+          + f"{'CoM rms mm':>12}{'fallbacks':>10}{'predicted':>11}  levels med/p95")
     for name, r in results.items():
         cells = "".join(f"{r[p]['median_us']:>10.0f} /{r[p]['p95_us']:>6.0f}" for p in PHASES)
-        ratio = r["cycle"]["median_us"] / base
+        ratio = r["ratio"]
+        spread = f"  [{ratio['min']:.2f}-{ratio['max']:.2f}]" if several else ""
         lv = "  ".join(f"{k[5:]}: {r[k]['median_us']:.0f}/{r[k]['p95_us']:.0f}"
                        for k in r if k.startswith("level"))
         pred = r["predicted_pct"]
         pred_txt = f"{pred:.1f} %" if pred == pred else "-"
-        print(f"{name:<{width}}{cells}{ratio:>8.2f}{r['com_rms_mm']:>12.2f}"
-              f"{r['fallbacks']:>10d}{pred_txt:>11}  {lv}")
+        print(f"{name:<{width}}{cells}{ratio['median']:>8.2f}"
+              + (f"{spread:>13}" if several else "")
+              + f"{r['com_rms_mm']:>12.2f}{r['fallbacks']:>10d}{pred_txt:>11}  {lv}")
     return 0
+
+
+def combine(rounds: dict[str, list[dict[str, object]]]) -> dict[str, dict[str, object]]:
+    """Per configuration, the median over the rounds of every phase's median and p95, the
+    most fallbacks of a round, and the cycle ratio against the first configuration taken
+    round by round (median, min, max)."""
+    names = list(rounds)
+    first = rounds[names[0]]
+    out: dict[str, dict[str, object]] = {}
+    for name in names:
+        rs = rounds[name]
+        phases = [k for k, v in rs[0].items() if isinstance(v, dict)]
+        r: dict[str, object] = {
+            p: {stat: float(np.median([x[p][stat] for x in rs]))  # type: ignore[index]
+                for stat in ("median_us", "p95_us")}
+            for p in phases
+        }
+        ratios = [x["cycle"]["median_us"] / b["cycle"]["median_us"]  # type: ignore[index]
+                  for x, b in zip(rs, first, strict=True)]
+        r["ratio"] = {"median": float(np.median(ratios)), "min": float(min(ratios)),
+                      "max": float(max(ratios))}
+        r["fallbacks"] = int(max(x["fallbacks"] for x in rs))  # type: ignore[type-var]
+        r["com_rms_mm"] = float(np.median([x["com_rms_mm"] for x in rs]))
+        r["predicted_pct"] = float(np.median([x["predicted_pct"] for x in rs]))
+        out[name] = r
+    return out
 
 
 if __name__ == "__main__":

@@ -35,6 +35,22 @@ def test_cycle_json_and_plot(tmp_path, capsys):
     assert png.stat().st_size > 10_000
 
 
+def test_cycle_rounds_take_medians_and_ratios_round_by_round(capsys):
+    cycle = _script("cycle")
+    assert cycle.main(["--controllers", "wocra", "hocra", "--solvers", "daqp",
+                       "--formulations", "reduced", "--cycles", "20", "--rounds", "2",
+                       "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["rounds"] == 2
+    configs = out["configurations"]
+    assert configs["wocra/daqp/reduced"]["ratio"] == {"median": 1.0, "min": 1.0, "max": 1.0}
+    ratio = configs["hocra/daqp/reduced"]["ratio"]
+    assert 0 < ratio["min"] <= ratio["median"] <= ratio["max"]
+    assert cycle.main(["--solvers", "daqp", "--formulations", "reduced", "--cycles", "20",
+                       "--rounds", "2"]) == 0
+    assert "medians over 2 rounds" in capsys.readouterr().out
+
+
 @pytest.mark.parametrize("config", ["hocra", "hybrid-soft"])
 def test_priorities_table(config, capsys):
     priorities = _script("priorities")
