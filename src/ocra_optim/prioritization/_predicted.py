@@ -108,9 +108,9 @@ def held_rows(problem: PrioritizedProblem, rows: Rows, at: np.ndarray) -> tuple[
                                                                              np.ndarray]:
     """The rows ``rows`` of positive weight and their values at ``at``."""
     B = problem.A[rows]
-    keep = problem.w[rows] > 0
-    if not keep.all():
-        B = B[keep]
+    w = problem.w[rows]
+    if w.size and not w.min() > 0:  # some rows of weight 0 (or NaN): leave them out
+        B = B[w > 0]
     return B, B.dot(at)
 
 
