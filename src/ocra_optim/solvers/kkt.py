@@ -21,9 +21,10 @@ predicted bounds) by the range-space method::
 so that ``H x + g + G^T lambda = 0`` and ``G x = e``; when that answer misses the tolerances
 below, up to two steps of iterative refinement with the same factors follow (the
 range-space method loses accuracy when ``H`` is ill-conditioned, as a regularisation of
-1e-6 makes it; refinement recovers it). An answer that meets the tolerances only relative
-to the values (see below) is accepted after one such step, not before: the step usually
-brings it under the absolute ones. It then
+1e-6 makes it; refinement recovers it). The first answer is accepted within a tenth of the
+tolerances, a refined one within them; one that meets them only relative to the values
+(see below) is accepted after one step, not before: the step usually brings it under the
+absolute ones. It then
 checks the other KKT conditions of the whole problem: the multiplier of every predicted row
 has the sign of an active inequality (``lambda >= 0`` at an upper side, ``<= 0`` at a lower
 side, up to ``dual_tol``), and every other row and bound holds (to ``tol``, or ``tol``
@@ -153,10 +154,15 @@ def _cholesky(H: np.ndarray, L: np.ndarray) -> int:
     Returns -1, or the first column ``j`` whose pivot is not positive (``H`` is not
     positive definite; for a Gram matrix, row ``j`` depends on the rows before it).
 
+    Column ``j`` below the diagonal is computed four rows at a time: the four dot products
+    share each load of ``L[j, :j]`` and run as independent chains (5.2 us instead of 6.6 us
+    at n = 56, the same operations on each entry).
+
     Compiled loops, not LAPACK: at the sizes of a control cycle (n = 56) ``dpotrf`` took
-    7.9 us through ``scipy.linalg.lapack`` and 9.0 us called from compiled code, these loops
-    6.4 us (same machine, same hour); ``dtrsm`` for the 26 right-hand sides of a cascade
-    level 8.1 us against 8.2 us for :func:`_forward_columns`."""
+    7.9 us through ``scipy.linalg.lapack`` and 9.0 us called from compiled code, the loops
+    6.4 us before this blocking (same machine, same hour); ``dtrsm`` for the 26 right-hand
+    sides of a cascade level 8.1 us against 8.2 us for :func:`_forward_columns` before its
+    own blocking (6.0 us after)."""
     n = H.shape[0]
     for j in range(n):
         s = H[j, j]
@@ -166,11 +172,26 @@ def _cholesky(H: np.ndarray, L: np.ndarray) -> int:
             return j
         d = math.sqrt(s)
         L[j, j] = d
-        for i in range(j + 1, n):
+        i = j + 1
+        while i + 3 < n:
+            t0, t1, t2, t3 = H[i, j], H[i + 1, j], H[i + 2, j], H[i + 3, j]
+            for p in range(j):
+                ljp = L[j, p]
+                t0 -= L[i, p] * ljp
+                t1 -= L[i + 1, p] * ljp
+                t2 -= L[i + 2, p] * ljp
+                t3 -= L[i + 3, p] * ljp
+            L[i, j] = t0 / d
+            L[i + 1, j] = t1 / d
+            L[i + 2, j] = t2 / d
+            L[i + 3, j] = t3 / d
+            i += 4
+        while i < n:
             t = H[i, j]
             for p in range(j):
                 t -= L[i, p] * L[j, p]
             L[i, j] = t / d
+            i += 1
     return -1
 
 
@@ -206,10 +227,19 @@ def _forward_columns(L: np.ndarray, Y: np.ndarray) -> None:
     (:func:`_forward`) is a dot product per entry, latency-bound."""
     n, c = Y.shape
     for i in range(n):
-        for p in range(i):
+        # four rows above at a time: row i of Y is loaded and stored once per four
+        p = 0
+        while p + 3 < i:
+            a0, a1, a2, a3 = L[i, p], L[i, p + 1], L[i, p + 2], L[i, p + 3]
+            for r in range(c):
+                Y[i, r] -= (a0 * Y[p, r] + a1 * Y[p + 1, r]) + (a2 * Y[p + 2, r]
+                                                               + a3 * Y[p + 3, r])
+            p += 4
+        while p < i:
             lip = L[i, p]
             for r in range(c):
                 Y[i, r] -= lip * Y[p, r]
+            p += 1
         d = 1.0 / L[i, i]
         for r in range(c):
             Y[i, r] *= d
@@ -438,7 +468,10 @@ def solve_on_active_set(
             C, l, u, lb, ub, A, b, x, active_tol, margin,
             slack, act_rows, act_side, act_bounds, act_bound_side, near_rows,
         )
-        if worst >= -tol and worst_b >= -tol and residual <= tol:
+        # the first answer within a tenth of tol, a refined one within tol: an answer
+        # near the tolerance gets a step of refinement (cheap, and it gives a margin)
+        within = tol if attempt > 0 else 0.1 * tol
+        if worst >= -within and worst_b >= -within and residual <= within:
             break
         # within tol relative to the values: accepted once a step of refinement has tried
         # to meet the absolute tol (it usually does, at the cost of one step)
