@@ -363,3 +363,19 @@ def test_residual_norms_of_slices_and_index_groups_agree():
     np.testing.assert_allclose(fast, slow, rtol=1e-12)
     np.testing.assert_allclose(fast, [problem.residual_norm(x, rows) for rows in levels],
                                rtol=1e-12)
+
+
+def test_the_predicted_cascade_takes_integer_task_rows() -> None:
+    """Task rows given as integers (NumPy promotes them): the compiled stage building
+    converts them, and the predicted cascade answers as the nullspace one."""
+    n = 6
+    base = QPProblem(H=1e-3 * np.eye(n), g=np.zeros(n))
+    A = np.array([[1, 0, 0, 0, 0, 0], [0, 1, 1, 0, 0, 0], [0, 0, 0, 1, 0, 2]])
+    problem = PrioritizedProblem(base, A, np.array([1, 2, 3]), np.array([1, 1, 1]))
+    levels = [slice(0, 1), slice(1, 3)]
+    fast, slow = HierarchicalStrategy(), HierarchicalStrategy(predict=False)
+    for _ in range(3):
+        sol, ref = fast.solve(problem, levels), slow.solve(problem, levels)
+        assert sol.ok and ref.ok
+        np.testing.assert_allclose(sol.x, ref.x, atol=1e-9)
+    assert fast.methods["predicted"] >= 1

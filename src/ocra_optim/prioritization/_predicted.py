@@ -143,6 +143,9 @@ class PredictedStages:
         if (buf is None or buf.base is not base or buf.E.shape[0] != n_e
                 or buf.WA.shape[0] != A.shape[0]):
             buf = self._buffers[key] = _StageBuffers(base, n_e, A.shape[0])
+        if A.dtype != np.float64 or w.dtype != np.float64 or r.dtype != np.float64:
+            # the compiled product takes doubles (NumPy would have promoted the others)
+            A, w, r = (np.asarray(v, dtype=np.float64) for v in (A, w, r))
         _fill_cost(base.H, base.g, A, w, r, buf.WA, buf.H, buf.g)
         if n_e:
             E, e = buf.E, buf.e
