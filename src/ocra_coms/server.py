@@ -107,6 +107,7 @@ WATCH_CYCLES = 2000
 MID_CYCLE_BUDGET = 0.4  # no read is answered mid-cycle once this share of the period is used
 MID_CYCLE_READS = 2  # at most this many requests taken at each of the two points in a cycle
 REQUEST_MARGIN = 1.5e-4  # [s] no new request is started this close to a deadline
+STATS_EVERY = 50  # cycles between two computations of status's cycle-time percentiles
 HIST_BINS = 100_000  # cycle-time histogram: 1 us bins up to 0.1 s
 ON_LOST = ("hold", "current", "deactivate")
 
@@ -280,6 +281,7 @@ class ControllerServer:
         self._outbox: tuple[bytes | None, list[tuple[str, bytes]]] | None = None
         self._pub_wake = threading.Event()
         self._cycle_times = np.zeros(4096)
+        self._ct_stats: tuple[int, tuple[float, float, float]] | None = None
         self._compute_times = np.zeros(4096)
         self._ramps = TransitionManager()
         self._last_compute_error = ""
@@ -935,16 +937,14 @@ class ControllerServer:
 
     def _status(self, view: _View) -> dict[str, Any]:
         st = view.stats
-        n = min(st.cycles, self._cycle_times.size)
-        ct = self._cycle_times[:n] if n else np.zeros(1)
-        med, p95 = (float(x) for x in np.percentile(ct, (50, 95)))  # the last 4096 cycles
+        med, p95, worst = self._cycle_time_stats(st.cycles)
         with self._lock:
             alive = sorted(self._alive_clients)
         return {
             "state": view.run_state, "cycle": st.cycles, "time": view.time,
             "rate": self.rate, "realtime": self.realtime, "overruns": st.overruns,
             "fallbacks": st.fallbacks,
-            "cycle_time_median": med, "cycle_time_p95": p95, "cycle_time_max": float(ct.max()),
+            "cycle_time_median": med, "cycle_time_p95": p95, "cycle_time_max": worst,
             "requests": st.requests, "request_errors": st.request_errors,
             "refs_received": st.refs_received, "refs_applied": st.refs_applied,
             "refs_superseded": st.refs_superseded, "ref_errors": st.ref_errors,
@@ -957,6 +957,21 @@ class ControllerServer:
             "streams": view.streams,
             "controller": type(self.controller).__name__,
         }
+
+    def _cycle_time_stats(self, cycles: int) -> tuple[float, float, float]:
+        """Median, p95 and max [s] of the last 4096 cycle times, computed again once every
+        STATS_EVERY cycles (a percentile of 4096 values costs ~0.1 ms: a status read must
+        not pay it each time)."""
+        key = cycles // STATS_EVERY
+        cached = self._ct_stats
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        n = min(cycles, self._cycle_times.size)
+        ct = self._cycle_times[:n] if n else np.zeros(1)
+        med, p95 = (float(x) for x in np.percentile(ct, (50, 95)))
+        stats = (med, p95, float(ct.max()))
+        self._ct_stats = (key, stats)
+        return stats
 
     def model_info(self) -> dict[str, Any]:
         """What a client needs to build its own ``RobotModel``."""
