@@ -58,10 +58,10 @@ def test_an_unloaded_sole_corner_keeps_the_prediction_exact():
         result = ctrl.compute()
         assert result.ok, result.message
         if k == 1299:
-            before = dict(ctrl.solver.stages)
+            before = dict(ctrl.solver.methods)
         v = v + result.dv * 1e-3
         q = pin.integrate(model.model, q, v * 1e-3)
-    assert ctrl.solver.stages["predicted"] - before["predicted"] == 200
+    assert ctrl.solver.methods["predicted"] - before["predicted"] == 200
     unloaded = np.abs(result.contact_forces["r_sole"][:, 2]) < 1e-9
     assert unloaded.any()
     reference = get_solver("quadprog").solve(ctrl.problem)

@@ -138,9 +138,9 @@ def test_a_repeated_problem_is_answered_by_the_prediction(bounds: str) -> None:
     ws = _screened("daqp")
     problem, x_star = known_qp(20, n=30, n_eq=6, n_in=40, n_active_in=(3, 3), bounds=bounds)
     first = ws.solve(problem)
-    assert first.ok and ws.stage == "subset"
+    assert first.ok and ws.method == "subset"
     again = ws.solve(problem)
-    assert again.ok and ws.stage == "predicted" and ws.rounds == 0
+    assert again.ok and ws.method == "predicted" and ws.rounds == 0
     np.testing.assert_allclose(again.x, x_star, atol=1e-9)
     assert again.primal_residual == pytest.approx(problem.primal_residual(again.x), abs=1e-12)
     assert again.objective == pytest.approx(problem.objective(again.x), rel=1e-10)
@@ -157,7 +157,7 @@ def test_a_wrong_prediction_is_never_accepted() -> None:
         sol = ws.solve(problem)
         assert sol.ok, sol.message
         np.testing.assert_allclose(sol.x, x_star, atol=1e-7)
-        used.add(ws.stage)
+        used.add(ws.method)
     assert "predicted" not in used  # each problem's active set differs from the last one's
 
 
@@ -175,12 +175,12 @@ def test_a_multiplier_of_the_wrong_sign_rejects_or_updates_the_prediction(update
     np.testing.assert_allclose(ws.solve(problem).x, [1.0, 0.0], atol=1e-12)
     problem.g[0] = -0.5
     sol = ws.solve(problem)
-    assert sol.ok and ws.stage == ("subset" if updates == 0 else "predicted")
+    assert sol.ok and ws.method == ("subset" if updates == 0 else "predicted")
     np.testing.assert_allclose(sol.x, [0.5, 0.0], atol=1e-12)
     if updates:
         assert ws.predictor.updates == 1 and ws.predictor.held[0].size == 0
     sol = ws.solve(problem)  # now nothing is active, and that prediction holds
-    assert ws.stage == "predicted"
+    assert ws.method == "predicted"
     np.testing.assert_allclose(sol.x, [0.5, 0.0], atol=1e-12)
 
 
@@ -193,10 +193,10 @@ def test_a_newly_violated_bound_rejects_or_updates_the_prediction(updates: int) 
     ws.predictor.max_updates = updates
     ws.solve(problem)
     ws.solve(problem)
-    assert ws.stage == "predicted"
+    assert ws.method == "predicted"
     problem.g[1] = 3.0  # x_1 = -3 unconstrained: the lower bound becomes active
     sol = ws.solve(problem)
-    assert sol.ok and ws.stage == ("subset" if updates == 0 else "predicted")
+    assert sol.ok and ws.method == ("subset" if updates == 0 else "predicted")
     np.testing.assert_allclose(sol.x, [0.5, -1.0, 0.0], atol=1e-9)
     if updates:
         held = ws.predictor.held
@@ -230,7 +230,7 @@ def test_a_semidefinite_hessian_goes_to_the_backend() -> None:
     ws = _screened("proxsuite")
     for _ in range(2):
         sol = ws.solve(problem)
-        assert sol.ok and ws.stage == "subset"
+        assert sol.ok and ws.method == "subset"
         np.testing.assert_allclose(sol.x, [1.0, 2.0], atol=1e-6)
 
 
@@ -239,10 +239,10 @@ def test_the_stage_counts_add_up() -> None:
     problem, _ = known_qp(21, n=30, n_eq=6, n_in=40)
     for _ in range(5):
         ws.solve(problem)
-    assert ws.stages == {"predicted": 4, "subset": 1, "whole": 0}
+    assert ws.methods == {"predicted": 4, "subset": 1, "whole": 0}
     ws.reset()
     ws.solve(problem)
-    assert ws.stage == "subset"
+    assert ws.method == "subset"
 
 
 def test_a_degenerate_active_set_is_held_by_its_independent_part() -> None:
@@ -259,7 +259,7 @@ def test_a_degenerate_active_set_is_held_by_its_independent_part() -> None:
             sol = ws.solve(problem)
             assert sol.ok, sol.message
             np.testing.assert_allclose(sol.x, 0.0, atol=1e-9)
-            assert ws.stage == ("subset" if cycle == 0 else "predicted"), backend
+            assert ws.method == ("subset" if cycle == 0 else "predicted"), backend
         held_rows = ws.predictor.held[0]
         assert 0 < held_rows.shape[0] <= 3  # independent: at most 3 rows on 3 unknowns
 
