@@ -675,9 +675,13 @@ class WholeBodyController(abc.ABC):
         maps = self.maps
         reg = self.regularization
         motion, torque, force = stacks
-        if motion.size or regularize:
+        if motion.size:
             H, g = motion.normal_equations(reg["dv"] if regularize else 0.0)
             asm.add_cost(maps.dv, H, g)
+        elif regularize and reg["dv"]:
+            # the regularisation alone (the cascades' base cost): w_dv I as a diagonal
+            # term, one product with a mapped dv instead of the two of a general H_B
+            asm.add_diagonal_cost(maps.dv, reg["dv"])
         if torque.size:
             asm.add_least_squares(maps.tau, torque.A, torque.r, torque.w)
         if force.size:
