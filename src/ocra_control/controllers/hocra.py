@@ -30,6 +30,7 @@ timings ``"level<L>"`` (seconds spent on each level's reduced problem and its so
 from __future__ import annotations
 
 import abc
+import math
 import time
 from collections.abc import Callable, Hashable
 from typing import Any
@@ -177,17 +178,37 @@ class CascadeController(TransitionsMixin, WholeBodyController):
         for stack, off in zip(self._stacks, offsets, strict=True):
             for name, rows in stack.rows.items():
                 self._term_rows[name] = slice(off + rows.start, off + rows.stop)
-        self._n_rows = offsets[2] + force.size
-        self._row_weights = np.zeros(self._n_rows)
+        self._n_rows = n_rows = offsets[2] + force.size
+        # the task rows over x, refilled in place every cycle (rows on a slice block are
+        # zero outside its columns from here on)
+        n = self.maps.n
+        self._row_A = np.zeros((n_rows, n))
+        self._row_r = np.zeros(n_rows)
+        self._row_weights = np.zeros(n_rows)
+        self._row_shift = np.zeros(max((st.size for st in self._stacks), default=0))
+        self._row_plan = [
+            (stack, block, slice(off, off + stack.size))
+            for stack, block, off in zip(self._stacks, (self.maps.dv, self.maps.tau,
+                                                        self.maps.f), offsets, strict=True)
+            if stack.size
+        ]
+        self._prioritized: PrioritizedProblem | None = None
         self._empty = self._stacks_for([])
         self._asm = self.new_assembler()
-        self._row_asm = self.new_assembler()
         levels = sorted({t.level for t in tasks})
         self._level_rows = [
             (lv, gather([self._term_rows[t.name] for t in tasks if t.level == lv],
                         self._n_rows))
             for lv in levels
         ]
+        self._level_groups = [rows for _lv, rows in self._level_rows]
+        # per level, the positions of its terms in the priority order
+        self._level_terms = [[i for i, t in enumerate(tasks) if t.level == lv]
+                             for lv in levels]
+        self._term_names = [t.name for t in tasks]
+        self._term_groups = [self._term_rows[name] for name in self._term_names]
+        self._stage_keys: dict[str, str] = {}  # stage label -> timings key, this layout
+        self._level_labels = [f"level{lv}" for lv, _rows in self._level_rows]
 
     def _assemble(self) -> PrioritizedProblem:
         """The base problem (regularisation, hard constraints) and the task rows over x."""
@@ -196,18 +217,23 @@ class CascadeController(TransitionsMixin, WholeBodyController):
         self.assemble_constraints(asm)
         self.assemble_costs(asm, self._empty, regularize=True)
         base = asm.problem()
-        rows = self._row_asm
-        rows.begin(eq_capacity=self._n_rows)
-        maps = self.maps
-        w = self._row_weights
-        start = 0
-        for stack, block in zip(self._stacks, (maps.dv, maps.tau, maps.f), strict=True):
-            if stack.size:
-                rows.add_equality(block, stack.A, stack.r)
-                w[start:start + stack.size] = stack.w
-                start += stack.size
-        mapped = rows.problem()
-        return PrioritizedProblem(base, mapped.A, mapped.b, w)
+        A, r, w = self._row_A, self._row_r, self._row_weights
+        for stack, block, rows in self._row_plan:
+            if block.columns is not None:  # a slice of x: the rows go to its columns
+                A[rows, block.columns] = stack.A
+                r[rows] = stack.r
+            else:  # x_B = T x + t: rows A T, targets r - A t
+                T, t = block.T, block.t
+                assert T is not None and t is not None
+                stack.A.dot(T, out=A[rows])
+                shift = self._row_shift[: stack.size]
+                stack.A.dot(t, out=shift)
+                np.subtract(stack.r, shift, out=r[rows])
+            w[rows] = stack.w
+        problem = self._prioritized
+        if problem is None or problem.base is not base:  # the same arrays otherwise
+            problem = self._prioritized = PrioritizedProblem(base, A, r, w)
+        return problem
 
     # ================================================================== solving
     @abc.abstractmethod
@@ -228,6 +254,18 @@ class CascadeController(TransitionsMixin, WholeBodyController):
 
     #: whether the strategy's solution residuals are per level, in level order
     _groups_are_levels = False
+
+    def _live_level_residuals(self, live: PrioritizedSolution) -> list[float] | None:
+        """The level residuals from those the live solution carries (None: compute them).
+
+        When the strategy's groups are the levels they are those; otherwise they are the
+        terms in priority order, and a level's norm is the root of its terms' squares."""
+        res = live.residuals
+        if self._groups_are_levels:
+            return list(res)
+        if len(res) != len(self._term_groups):
+            return None
+        return [math.sqrt(sum(res[i] * res[i] for i in terms)) for terms in self._level_terms]
 
     def _components(self) -> list[tuple[Hashable | None, float]]:
         if not self._blend_old:
@@ -311,11 +349,10 @@ class CascadeController(TransitionsMixin, WholeBodyController):
         single = x is live.x
         info["primal_residual"] = (live.primal_residual if single
                                    else problem.base.primal_residual(x))
-        if single and self._groups_are_levels:  # the strategy computed them already
-            info["level_residuals"] = list(live.residuals)
-        else:
-            info["level_residuals"] = problem.residual_norms(x, [rows for _lv, rows in
-                                                                 self._level_rows])
+        levels = self._live_level_residuals(live) if single else None
+        if levels is None:  # a blend: the residuals of the combined solution
+            levels = problem.residual_norms(x, self._level_groups)
+        info["level_residuals"] = levels
         info["note"] = "; ".join(notes)
         return x, info
 
@@ -393,16 +430,16 @@ class HocraController(CascadeController):
         self, strategy: PrioritizationStrategy, problem: PrioritizedProblem,
         config: Hashable | None,
     ) -> PrioritizedSolution:
-        if config is None:
-            levels = self._level_rows
-        else:
-            frozen = dict(config)  # type: ignore[arg-type]
-            of = {t.name: frozen.get(t.name, t.level) for t in self._terms}
-            levels = [
-                (lv, gather([self._term_rows[n] for n, lv_n in of.items() if lv_n == lv],
-                            self._n_rows))
-                for lv in sorted(set(of.values()))
-            ]
+        if config is None:  # the live levels: selections and labels of the layout
+            return strategy.solve(problem, self._level_groups, labels=self._level_labels,
+                                  deadline=self._deadline)
+        frozen = dict(config)  # type: ignore[arg-type]
+        of = {t.name: frozen.get(t.name, t.level) for t in self._terms}
+        levels = [
+            (lv, gather([self._term_rows[n] for n, lv_n in of.items() if lv_n == lv],
+                        self._n_rows))
+            for lv in sorted(set(of.values()))
+        ]
         return strategy.solve(problem, [rows for _lv, rows in levels],
                               labels=[f"level{lv}" for lv, _rows in levels],
                               deadline=self._deadline)

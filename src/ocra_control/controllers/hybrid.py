@@ -156,31 +156,35 @@ class HybridController(CascadeController):
         return (tuple(self._order), levels, tuple(sorted(self._overrides.items())))
 
     def _stage_timing_key(self, label: str) -> str:
-        task = self._tasks.get(label)
-        return f"level{task.level}" if task is not None else label
+        keys = self._stage_keys  # per layout (a level change lays out again)
+        key = keys.get(label)
+        if key is None:
+            task = self._tasks.get(label)
+            key = keys[label] = f"level{task.level}" if task is not None else label
+        return key
 
     def _solve_config(
         self, strategy: PrioritizationStrategy, problem: PrioritizedProblem,
         config: Hashable | None,
     ) -> PrioritizedSolution:
-        if config is None:
-            names = [t.name for t in self._terms]
+        if config is None:  # the live order: names and row groups of the layout
+            names = self._term_names
             if self._alpha_live is None or self._alpha_live.shape[0] != len(names):
                 self._alpha_live = self._matrix(names, self._overrides, self._default)
-            alpha = self._alpha_live
-        else:
-            order, levels, overrides = config  # type: ignore[misc]
-            frozen_levels = dict(levels)
-            present = set(self._term_rows)
-            names = [n for n in order if n in present]
-            names += [t.name for t in self._terms if t.name not in set(names)]
+            return strategy.solve(problem, self._term_groups, self._alpha_live,  # type: ignore[call-arg]
+                                  labels=names, validate=False, deadline=self._deadline)
+        order, levels, overrides = config  # type: ignore[misc]
+        frozen_levels = dict(levels)
+        present = set(self._term_rows)
+        names = [n for n in order if n in present]
+        names += [t.name for t in self._terms if t.name not in set(names)]
 
-            def default(i: str, j: str) -> float:
-                li = frozen_levels.get(i, self._tasks[i].level)
-                lj = frozen_levels.get(j, self._tasks[j].level)
-                return 1.0 if li < lj else 0.0
+        def default(i: str, j: str) -> float:
+            li = frozen_levels.get(i, self._tasks[i].level)
+            lj = frozen_levels.get(j, self._tasks[j].level)
+            return 1.0 if li < lj else 0.0
 
-            alpha = self._matrix(names, dict(overrides), default)
+        alpha = self._matrix(names, dict(overrides), default)
         return strategy.solve(problem, [self._term_rows[n] for n in names], alpha,  # type: ignore[call-arg, attr-defined]
                               labels=names, validate=False, deadline=self._deadline)
 
