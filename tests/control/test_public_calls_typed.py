@@ -196,3 +196,21 @@ def test_a_trajectory_asked_whether_a_non_time_is_finished_says_so():
     with pytest.raises(InvalidValueError, match="expected a time"):
         traj.is_finished("chest")
     assert traj.is_finished(1.0) and not traj.is_finished(0.5)
+
+
+def test_a_bound_method_listener_is_removed_by_an_equal_bound_method(standing):
+    """Bound methods are created anew at each attribute access: equal, not identical."""
+
+    class Watcher:
+        def __init__(self):
+            self.seen = []
+
+        def changed(self, task, what):
+            self.seen.append(what)
+
+    task, watcher = standing.get_task("r_hand"), Watcher()
+    task.add_listener(watcher.changed)
+    task.deactivate()
+    task.remove_listener(watcher.changed)
+    task.activate()
+    assert watcher.seen == ["active"]

@@ -37,7 +37,7 @@ import numpy.typing as npt
 
 from ocra_utils import InvalidValueError, ModelError, ShapeError
 
-from ..tasks.base import MotionTask, Task
+from ..tasks.base import MotionTask, Task, check_storage
 
 if TYPE_CHECKING:
     from ..model import RobotModel
@@ -148,14 +148,9 @@ class Contact(Task):
         n, model = getattr(self, "n_points", None), self.motion.model
         if n is None or model is None:
             raise ModelError(f"contact {self.name!r} is not bound to a model yet (add it first)")
-        nv = model.nv
-        for what, a, shape in (("Jc", Jc, (3 * n, nv)), ("F", F, (5 * n, 3 * n)),
-                               ("lower", lower, (5 * n,)), ("upper", upper, (5 * n,))):
-            if not isinstance(a, np.ndarray) or a.dtype != np.float64 or a.shape != shape:
-                got = (f"{a.dtype} array of shape {a.shape}" if isinstance(a, np.ndarray)
-                       else type(a).__name__)
-                raise ShapeError(f"contact {self.name!r}: storage {what} expected a float64 "
-                                 f"array of shape {shape}, got {got}")
+        check_storage(f"contact {self.name!r}", {
+            "Jc": (Jc, (3 * n, model.nv)), "F": (F, (5 * n, 3 * n)),
+            "lower": (lower, (5 * n,)), "upper": (upper, (5 * n,))})
         self.Jc, self.F, self.F_lower, self.F_upper = Jc, F, lower, upper
         F[:] = 0.0
         self._write_force_bounds()

@@ -52,14 +52,26 @@ def _check_model(model: object, task: str) -> None:
                                 f"{type(model).__name__}")
 
 
-def _check_storage(task: str, arrays: tuple, shapes: tuple) -> None:
-    """Storage handed to a task: float arrays of the shapes its rows need."""
-    for name, a, shape in zip(("A", "r", "w"), arrays, shapes, strict=True):
+def check_storage(owner: str, storage: dict[str, tuple[object, tuple[int, ...]]]) -> None:
+    """Storage handed to a task or contact (``{name: (array, shape)}``): float64 arrays of
+    the shapes its rows need; ``owner`` names it in the error (``"task 'r_hand'"``)."""
+    for name, (a, shape) in storage.items():
         if not isinstance(a, np.ndarray) or a.dtype != np.float64 or a.shape != shape:
             got = (f"{a.dtype} array of shape {a.shape}" if isinstance(a, np.ndarray)
                    else type(a).__name__)
-            raise ShapeError(f"task {task!r}: storage {name} expected a float64 array of "
-                             f"shape {shape}, got {got}")
+            raise ShapeError(f"{owner}: storage {name} expected a float64 array of shape "
+                             f"{shape}, got {got}")
+
+
+def _same_callback(a: object, b: object) -> bool:
+    """``a is b``, or equal (two bound methods of one object and function are equal, not
+    identical); never an error, whatever ``b`` is."""
+    if a is b:
+        return True
+    try:
+        return bool(a == b)
+    except Exception:  # an array compared with a function, say
+        return False
 
 
 def check_gain(value: float | npt.ArrayLike, name: str, task: str) -> float | np.ndarray:
@@ -163,8 +175,8 @@ class Task(abc.ABC):
         """Use ``A`` (``dim x block columns``), ``r``, ``w`` (``dim``) as storage: views of a
         controller's stacked arrays, written in place by :meth:`update`, never rebound."""
         model = self._require_model()
-        _check_storage(self.name, (A, r, w), ((self.dim, self.block_size(model)), (self.dim,),
-                                             (self.dim,)))
+        check_storage(f"task {self.name!r}", {"A": (A, (self.dim, self.block_size(model))),
+                                              "r": (r, (self.dim,)), "w": (w, (self.dim,))})
         A[:] = self.A if self.A.shape == A.shape else 0.0
         self.A, self.r, self.w = A, r, w
         self.w[:] = broadcast_vector(self._weight_spec, self.dim, f"task {self.name!r}: weight")
@@ -231,9 +243,9 @@ class Task(abc.ABC):
         self._listeners.append(callback)
 
     def remove_listener(self, callback: Callable[[Task, str], None]) -> None:
-        """Stop calling ``callback`` (the same object given to :meth:`add_listener`; one that
-        was never added is ignored)."""
-        self._listeners = [cb for cb in self._listeners if cb is not callback]
+        """Stop calling ``callback`` (what was given to :meth:`add_listener`, or a bound method
+        equal to it; one that was never added is ignored)."""
+        self._listeners = [cb for cb in self._listeners if not _same_callback(cb, callback)]
 
     def _notify(self, what: str) -> None:
         for cb in list(self._listeners):
