@@ -103,6 +103,9 @@ READ_OPS = {
 #: task ones for the tasks read in the last WATCH_CYCLES cycles, whose states the view holds)
 VIEW_OPS = {"server": frozenset({"ping", "help", "hello", "status"}),
             "task": frozenset({"get_state", "get_desired", "get_error"})}
+#: a watched task's parameters the view also holds (read once per cycle, only for the
+#: tasks read in the last WATCH_CYCLES cycles): these reads need not wait for the gap
+VIEW_PARAMS = ("get_stiffness", "get_damping", "get_weight", "get_level", "is_active")
 WATCH_CYCLES = 2000
 MID_CYCLE_BUDGET = 0.4  # no read is answered mid-cycle once this share of the period is used
 MID_CYCLE_READS = 2  # at most this many requests taken at each of the two points in a cycle
@@ -146,13 +149,16 @@ class _View:
     """What a read during a cycle sees: the server at the end of the last completed cycle
     (and of the requests executed after it). Built by the control thread, never changed."""
 
-    __slots__ = ("cycle", "ref_errors", "run_state", "stats", "streams", "tasks", "time")
+    __slots__ = ("cycle", "params", "ref_errors", "run_state", "stats", "streams", "tasks",
+                 "time")
 
     def __init__(self, cycle: int, time: float, run_state: str, stats: ServerStats,
                  streams: dict[str, dict[str, Any]], ref_errors: dict[str, str],
-                 tasks: dict[str, dict[str, Any]]) -> None:
+                 tasks: dict[str, dict[str, Any]],
+                 params: dict[str, dict[str, Any]] | None = None) -> None:
         self.cycle, self.time, self.run_state, self.stats = cycle, time, run_state, stats
         self.streams, self.ref_errors, self.tasks = streams, ref_errors, tasks
+        self.params = params or {}
 
 
 class _Stream:
@@ -419,6 +425,8 @@ class ControllerServer:
         task, op, args, rid = req
         if op not in READ_OPS["task" if task is not None else "server"]:
             self._view_stale = True  # the next cycle's readers must see this change
+        elif task is not None and op in VIEW_PARAMS:
+            self._watched[task] = self.stats.cycles  # the views hold its parameters too
         self._reply(query, self._answer(task, op, args, rid))
 
     def _serve_reads(self, t0: float) -> None:
@@ -445,28 +453,39 @@ class ControllerServer:
         if task is None:  # status from the view; ping, help, hello read no run state
             return self._status(view) if op == "status" else self._handlers["server"][op](args)
         self._watched[task] = self.stats.cycles
+        if op in VIEW_PARAMS:
+            return view.params[task][op]
         state = view.tasks[task]
         return state if op == "get_state" else state[op[4:]]  # get_desired, get_error
 
     def _viewable(self, view: _View, task: str | None, op: str) -> bool:
         if task is None:
             return op in VIEW_OPS["server"]
+        if op in VIEW_PARAMS:
+            return op in view.params.get(task, ())
         return op in VIEW_OPS["task"] and task in view.tasks
 
     def _make_view(self, with_tasks: bool = True) -> _View:
         """The view of the server now (control thread; between cycles or at a cycle's end)."""
         k = self.stats.cycles
         tasks: dict[str, dict[str, Any]] = {}
+        params: dict[str, dict[str, Any]] = {}
+        table = self._handlers["task"]
         for name, last in list(self._watched.items()) if with_tasks else ():
             if k - last > WATCH_CYCLES or name not in self.controller.tasks:
                 del self._watched[name]
                 continue
             tasks[name] = self._task_state(name)
+            reads = params[name] = {}
+            for op in VIEW_PARAMS:
+                # a read that fails (a torque task has no stiffness) is left to the gap
+                with contextlib.suppress(Exception):
+                    reads[op] = table[op](name, {})
         streams = {n: {"client": st.client, "ttl": st.ttl, "on_lost": st.on_lost,
                        "lost": st.lost} for n, st in self._streams.items()}
         errors = dict(list(self._ref_errors.items())[-5:]) if self._ref_errors else {}
         return _View(k, self.robot.time, self.run_state, dataclasses.replace(self.stats),
-                     streams, errors, tasks)
+                     streams, errors, tasks, params)
 
     def _publish_view(self) -> None:
         self._view = self._make_view()

@@ -288,3 +288,22 @@ def test_a_status_read_is_one_cycle_not_a_mix(served):
         assert s["refs_applied"] <= s["refs_received"]
         assert s["cycle"] <= srv.stats.cycles
     assert seen == sorted(seen) and seen[-1] > seen[0]
+
+
+def test_parameter_reads_see_every_change_replied_before_them(served):
+    # a watched task's parameters are in the view too: a weight, stiffness or level read
+    # during a cycle must show every change whose reply came back first
+    srv, client, _ = served
+    hand = client.task("r_hand")
+    w0, kp0 = hand.get_weight(), hand.get_stiffness()
+    assert "r_hand" in srv._watched  # a parameter read puts the task in the views
+    try:
+        for i in range(30):
+            hand.set_weight(10.0 + i)
+            assert hand.get_weight() == [10.0 + i] * len(w0)
+            hand.set_stiffness(20.0 + i)
+            assert hand.get_stiffness() == 20.0 + i
+    finally:
+        hand.set_weight(w0)
+        hand.set_stiffness(kp0)
+    assert "get_weight" in srv._view.params["r_hand"]
