@@ -46,6 +46,7 @@ from numba import njit
 
 from ocra_optim.assembly import BlockMap, QPAssembler
 from ocra_optim.solvers import QPSolver, WorkingSetSolver
+from ocra_optim.solvers.base import deadline_passed
 from ocra_utils import (
     DuplicateNameError,
     InvalidValueError,
@@ -772,7 +773,7 @@ class WholeBodyController(abc.ABC):
             message = str(info.get("message", "") or "QP failed")
             # a cycle that ran out of time keeps what the solvers learnt (warm starts,
             # working sets, predictions): nothing was wrong, the next cycle goes on from it
-            late = self._deadline is not None and time.perf_counter() >= self._deadline
+            late = deadline_passed(self._deadline)
             result = self._fallback("; ".join([message, *notes]), reset=not late)
         else:
             result = self._result_from(x, info)
@@ -809,7 +810,7 @@ class WholeBodyController(abc.ABC):
             why = str(info.get("message", "") or "QP failed")
         else:  # a subclass that does not say what its hard constraints are
             return x
-        late = self._deadline is not None and time.perf_counter() >= self._deadline
+        late = deadline_passed(self._deadline)
         if x is not None or not late:  # (no answer in time: nothing wrong was learnt)
             self._reset_solvers()  # no warm start or prediction from a rejected answer
         if late:

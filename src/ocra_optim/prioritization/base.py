@@ -21,6 +21,7 @@ import numpy as np
 from ocra_utils import InvalidValueError
 
 from ..solution import SolveStatus
+from ..solvers.base import deadline_passed
 from ._engine import Inequalities, StageEngine, Subspace
 from ._predicted import PredictedStages
 from .problem import PrioritizedProblem, PrioritizedSolution, Rows, StageReport
@@ -80,8 +81,7 @@ class PrioritizationStrategy:
 
     def _past_deadline(self) -> bool:
         """Whether the call in progress has passed its deadline."""
-        deadline = self.deadline
-        return deadline is not None and time.perf_counter() >= deadline
+        return deadline_passed(self.deadline)
 
     def _stopped(
         self, problem: PrioritizedProblem, x: np.ndarray, stages: list[StageReport],

@@ -85,7 +85,7 @@ from ocra_utils import InvalidValueError
 from ..problem import QPProblem
 from ..solution import QPSolution, SolveStatus
 
-__all__ = ["Duals", "Outcome", "QPSolver", "screen_problem", "short_message"]
+__all__ = ["Duals", "Outcome", "QPSolver", "deadline_passed", "screen_problem", "short_message"]
 
 #: What :meth:`QPSolver._unpack` returns: ``(x, status, iterations, message)``.
 Outcome = tuple["np.ndarray | None", SolveStatus, int, str]
@@ -93,6 +93,12 @@ Outcome = tuple["np.ndarray | None", SolveStatus, int, str]
 Duals = tuple["np.ndarray | None", "np.ndarray | None", "np.ndarray | None"]
 
 _MAX_MESSAGE = 300
+
+
+def deadline_passed(deadline: float | None) -> bool:
+    """Whether ``deadline`` (a :func:`time.perf_counter` time; ``None``: no bound) has
+    passed: the one test of every "start nothing after the deadline" rule."""
+    return deadline is not None and time.perf_counter() >= deadline
 
 
 def short_message(exc: BaseException) -> str:
@@ -289,7 +295,7 @@ class QPSolver(abc.ABC):
             if not (attempt == 0 and warm and self.retry_cold
                     and status in self._retry_statuses):
                 break
-            if deadline is not None and time.perf_counter() >= deadline:
+            if deadline_passed(deadline):
                 message += "; no cold retry: the deadline has passed"
                 break
         return self._failure(n, status, message, iterations, elapsed)

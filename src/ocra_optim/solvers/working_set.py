@@ -34,7 +34,6 @@ solutions carry the duals of the whole problem (``y``, ``z``, ``z_box``).
 
 from __future__ import annotations
 
-import time
 import warnings
 from collections.abc import Callable
 from typing import Any, NoReturn
@@ -43,7 +42,7 @@ import numpy as np
 
 from ..problem import QPProblem
 from ..solution import QPSolution, SolveStatus
-from .base import Outcome, QPSolver
+from .base import Outcome, QPSolver, deadline_passed
 from .prediction import ActiveSetPredictor
 
 _NO_ROWS = np.zeros(0, dtype=np.intp)
@@ -91,7 +90,7 @@ def working_set_rounds(
     sol: QPSolution | None = None
     rounds = 0
     for rounds in range(1, max_rounds + 1):
-        if sol is not None and deadline is not None and time.perf_counter() >= deadline:
+        if sol is not None and deadline_passed(deadline):
             return _out_of_time(sol, rounds - 1), rows, rounds - 1, elapsed, iterations
         sol = solve(rows)
         elapsed += sol.solve_time
@@ -106,7 +105,7 @@ def working_set_rounds(
         if not new.shape[0]:
             return sol, rows, rounds, elapsed, iterations
         rows = np.union1d(rows, new)
-    if sol is not None and deadline is not None and time.perf_counter() >= deadline:
+    if sol is not None and deadline_passed(deadline):
         return (sol if not sol.ok else _out_of_time(sol, rounds)), rows, rounds, elapsed, \
             iterations
     return None, rows, max_rounds, elapsed, iterations
