@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import contextlib
 import itertools
-import math
 import os
 import threading
 import time
@@ -31,7 +30,7 @@ from typing import Any
 import numpy as np
 import zenoh
 
-from ocra_utils import InvalidValueError, ProtocolError
+from ocra_utils import InvalidValueError, ProtocolError, as_scalar
 
 from . import wire
 from .errors import RemoteError, ServerUnavailableError
@@ -456,9 +455,8 @@ class TaskConnection:
 
 def _seconds(value: Any, what: str, zero: bool = False) -> float:
     """A time [s]: a finite number > 0 (>= 0 with ``zero``)."""
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) \
-        and math.isfinite(value) and (value >= 0 if zero else value > 0)
-    if not ok:
+    value = as_scalar(value, what)
+    if not (value >= 0 if zero else value > 0):
         raise InvalidValueError(f"{what}: expected a time in seconds "
                                 f"({'>=' if zero else '>'} 0), got {value!r:.60}")
     return float(value)

@@ -7,6 +7,7 @@ rotation helpers of :mod:`.conversions` other than the quaternion orders are dep
 """
 
 from .arrays import (
+    as_flag,
     as_floats,
     as_matrix,
     as_scalar,
@@ -65,6 +66,7 @@ __all__ = [
     "UnknownNameError",
     "UnknownSolverError",
     "UnknownTaskError",
+    "as_flag",
     "as_floats",
     "as_matrix",
     "as_scalar",

@@ -14,7 +14,8 @@ import numpy.typing as npt
 
 from .errors import InvalidValueError, ShapeError
 
-__all__ = ["as_matrix", "as_scalar", "as_vector", "broadcast_vector", "check_nonnegative"]
+__all__ = ["as_flag", "as_matrix", "as_scalar", "as_vector", "broadcast_vector",
+           "check_nonnegative"]
 
 
 def as_vector(
@@ -50,6 +51,14 @@ def as_scalar(value: object, name: str, *, allow_inf: bool = False) -> float:
         raise InvalidValueError(f"{name}: expected a {'non-NaN' if allow_inf else 'finite'} "
                                 f"number, got {x}")
     return x
+
+
+def as_flag(value: object, name: str) -> bool:
+    """``value`` as a bool: ``True`` or ``False`` (Python or numpy), nothing that merely
+    has a truth value (``1``, ``"no"``, an array)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise InvalidValueError(f"{name}: expected True or False, got {value!r:.80}")
+    return bool(value)
 
 
 def _floats(value: npt.ArrayLike, expected: str) -> np.ndarray:

@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
-from ocra_utils import InvalidValueError
+from ocra_utils import InvalidValueError, as_flag
 
 if TYPE_CHECKING:
     from ..model import RobotModel
@@ -122,10 +122,7 @@ class Constraint(abc.ABC):  # noqa: B024 - abstract through its two families
 
     @enabled.setter
     def enabled(self, value: bool) -> None:
-        if not isinstance(value, (bool, np.bool_)):
-            raise InvalidValueError(f"{type(self).__name__}.enabled: expected True or False, "
-                                    f"got {value!r}")
-        self._enabled = bool(value)
+        self._enabled = as_flag(value, f"{type(self).__name__}.enabled")
 
     def bind(self, context: ConstraintContext) -> None:  # noqa: B027 - an optional hook
         """Called when the controller lays out its unknowns (a contact activated or

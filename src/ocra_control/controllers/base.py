@@ -53,6 +53,7 @@ from ocra_utils import (
     ModelError,
     UnknownNameError,
     UnknownTaskError,
+    as_scalar,
 )
 
 from ..constraints.base import (
@@ -83,15 +84,6 @@ _DEFAULT_REG = {"dv": 1e-6, "tau": 1e-6, "f": 1e-5}
 
 #: The default hard-constraint tolerance (relative, see ``docs/conventions.md``).
 HARD_TOLERANCE = 1e-5
-
-
-def _number(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InvalidValueError(f"{name}: expected a number, got {value!r}")
-    out = float(value)
-    if not math.isfinite(out):
-        raise InvalidValueError(f"{name}: expected a finite number, got {value!r}")
-    return out
 
 
 @njit(cache=True)
@@ -318,7 +310,7 @@ class WholeBodyController(abc.ABC):
 
     @hard_tolerance.setter
     def hard_tolerance(self, value: float) -> None:
-        tol = _number(value, "hard_tolerance")
+        tol = as_scalar(value, "hard_tolerance")
         if not (0.0 < tol < 1.0):
             raise InvalidValueError(f"hard_tolerance: expected a number in (0, 1), got {value!r}")
         self._hard_tol = tol
@@ -345,7 +337,7 @@ class WholeBodyController(abc.ABC):
         if value is None:
             self._budget = None
             return
-        budget = _number(value, "cycle_budget")
+        budget = as_scalar(value, "cycle_budget")
         if not budget > 0.0:
             raise InvalidValueError(f"cycle_budget: expected seconds > 0 or None, got {value!r}")
         self._budget = budget

@@ -44,7 +44,7 @@ from ocra_optim.prioritization import (
     PrioritizedSolution,
 )
 from ocra_optim.prioritization.base import CascadeStrategy, gather
-from ocra_utils import InvalidValueError
+from ocra_utils import as_flag
 
 from ..model import RobotModel
 from ..tasks.base import Task
@@ -147,9 +147,7 @@ class CascadeController(TransitionsMixin, WholeBodyController):
 
     @fast_path.setter
     def fast_path(self, value: bool) -> None:
-        if not isinstance(value, (bool, np.bool_)):
-            raise InvalidValueError(f"fast_path: expected True or False, got {value!r:.80}")
-        self._fast_path = bool(value)
+        self._fast_path = as_flag(value, "fast_path")
         for strategy in self._strategies:
             strategy.fast_path = self._fast_path
 
