@@ -107,7 +107,6 @@ class _AccelerationBound(BoundConstraint):
 
     def _evaluate(self, context: ConstraintContext, position: bool, velocity: bool,
                   h: float, hv: float | None) -> Bounds:
-        check_context(context, self.name)
         model = context.model
         if self._lower.shape != (model.na,):
             self.bind(context)
@@ -207,6 +206,7 @@ class JointLimits(_AccelerationBound):
     def bounds(self, context: ConstraintContext) -> Bounds | None:
         """``2 (q_min - q - v h) / h^2 <= dv <= 2 (q_max - q - v h) / h^2`` on the actuated
         accelerations, combined with the merged velocity limits when they are enabled."""
+        check_context(context, self.name)
         vel = self.velocity
         if vel is not None and vel.enabled:
             return self._evaluate(context, True, True, self._horizon, vel.horizon)
