@@ -216,10 +216,7 @@ def _read_partial(r: Any) -> None:
     got = r.selected_joints(required=True)
     if got is None:
         return
-    joints, entries = got
-    if joints:
-        r.fields["joints"] = tuple(joints)
-    r.posture(joints, entries)
+    r.posture(*got)
 
 
 def _build_full(spec: Any, ctx: _d.BuildContext) -> FullPostureTask:

@@ -92,9 +92,7 @@ def _read(r: Any) -> None:
     if got is None:
         return
     joints, entries = got
-    if joints:
-        r.fields["joints"] = tuple(joints)
-    else:
+    if not joints:
         joints = list(r.ctx.joint_names)
     desired, weights = r.joint_vector(joints, entries, angles=False, what="torques [Nm]")
     if desired is not None:

@@ -516,7 +516,8 @@ class TaskReader:
         return out
 
     def selected_joints(self, required: bool) -> tuple[list[str], list] | None:
-        """Joint list of partial postures/torque tasks: ``<jointIndexes>`` then ``<joints>``."""
+        """Joint list of partial postures/torque tasks: ``<jointIndexes>`` then ``<joints>``;
+        a non-empty list is also the spec's ``joints``."""
         names: list[str] = []
         lines: dict[str, int] = {}
         for el in self.children.get("jointIndexes", [])[:1]:
@@ -542,6 +543,8 @@ class TaskReader:
             self.error(None, f"{self.what} selects no joint; expected <jointIndexes> or "
                        "<joints><joint name=\"...\"/></joints>")
             return None
+        if names:
+            self.fields["joints"] = tuple(names)
         return names, entries
 
     def joint_vector(
