@@ -379,3 +379,9 @@ def test_the_predicted_cascade_takes_integer_task_rows() -> None:
         assert sol.ok and ref.ok
         np.testing.assert_allclose(sol.x, ref.x, atol=1e-9)
     assert fast.methods["predicted"] >= 1
+
+
+@pytest.mark.parametrize("value", [None, "x", float("nan"), -1.0, 0.0])
+def test_strategy_tolerances_are_checked_with_typed_errors(value):
+    with pytest.raises(InvalidValueError, match="rank_tol"):
+        HierarchicalStrategy(rank_tol=value)

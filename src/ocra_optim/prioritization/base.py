@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ocra_utils import InvalidValueError
+from ocra_utils import InvalidValueError, as_scalar
 
 from ..solution import SolveStatus
 from ..solvers.base import deadline_passed
@@ -35,8 +35,8 @@ def budget_note(label: str) -> str:
 
 
 def _positive(value: float, name: str) -> float:
-    val = float(value)
-    if not (val > 0.0 and val < float("inf")):
+    val = as_scalar(value, name)  # a typed error for None or a string, not float()'s
+    if not val > 0.0:
         raise InvalidValueError(f"{name}: expected a finite number > 0, got {value!r}")
     return val
 
