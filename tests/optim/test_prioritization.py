@@ -297,7 +297,10 @@ def test_the_predicted_cascade_is_the_nullspace_cascade():
             ref = reference.solve(problem, levels)
             assert sol.ok and ref.ok
             np.testing.assert_allclose(sol.x, ref.x, atol=1e-7)
-            assert_close(sol.residuals, ref.residuals, rtol=1e-8)
+            # the residual norms follow from x: |d||A x - r||| <= ||A|| |dx|, so x within
+            # 1e-7 allows them to differ by ~1e-6 of their size (measured: 7e-8 on an
+            # AMD EPYC host, below 1e-8 on others)
+            assert_close(sol.residuals, ref.residuals, rtol=1e-6)
             assert sol.primal_residual < 1e-8
         predicted += strategy.methods["predicted"]
     assert predicted >= 0.7 * 8 * 6
