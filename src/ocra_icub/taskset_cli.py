@@ -103,9 +103,8 @@ def _notes(spec: TaskSpec) -> str:
     out = list(desc.notes(spec)) if desc.notes is not None else []
     if spec.weights is not None:
         out.append("per-row weights")
-    has_target = any(getattr(spec, f) is not None for f in (
-        "desired_position", "desired_orientation", "desired_posture", "desired_torque",
-        "desired_wrench")) or any(k.startswith("desired") for k in spec.extra)
+    has_target = any(value is not None for key, value in spec.own_fields().items()
+                     if key.startswith("desired_"))  # the record's targets (TaskType.record)
     if desc.desired.fields:
         out.append("target" if has_target else "holds")
     if not spec.active:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -79,7 +80,7 @@ def test_relative_position_in_xml_dump_and_back(icub):
     specs = load_taskset(RELPOS_XML, icub)
     spec = specs.get("hand")
     assert spec.type == "relposition" and spec.frame == "r_hand"
-    assert spec.extra == {"reference": "chest"} and spec.desired_position == (0.25, -0.2, -0.1)
+    assert spec.reference == "chest" and spec.desired_position == (0.25, -0.2, -0.1)
     assert spec.offset == (0.02, 0.0, 0.0) and spec.kp == 40.0 and spec.label() == \
         "r_hand from chest"
     ctrl = WocraController(icub)
@@ -185,21 +186,27 @@ def _height_read(r):
     for el in r.children.get("desired", [])[:1]:
         values = r.text_values(el)
         if values is not None:
-            r.fields["extra"] = {"height": values[0]}
+            r.fields["height"] = values[0]
 
 
 def _height_build(spec, ctx):
     task = _Height(spec.name, spec.frame, **d.servo_kwargs(spec), **d.common_kwargs(spec))
-    task.target = spec.extra.get("height")
+    task.target = spec.height
     return task
 
 
+@dataclass
+class _HeightFields(d.SegmentFields):
+    height: float | None = None
+
+
 HEIGHT = d.TaskType(
-    name="height", classes=(_Height,), kind="motion", params=dict(d.SERVO_PARAMS),
+    name="height", classes=(_Height,), kind="motion", record=_HeightFields,
+    params=dict(d.SERVO_PARAMS),
     elements={"segment": "name", "desired": "poseVector", "clearance": "nonNegative"},
     read=_height_read, build=_height_build,
-    to_spec=lambda t: {**d.servo_fields(t), "frame": t.frame, "extra": {"height": t.target}},
-    write=lambda spec, w: w.sub("desired", w.num(spec.extra["height"])),
+    to_spec=lambda t: {**d.servo_fields(t), "frame": t.frame, "height": t.target},
+    write=lambda spec, w: w.sub("desired", w.num(spec.height)),
     desired=d.DesiredForm("none", (d.DesiredField("height", (1,), "m", "world z"),)),
     label=lambda spec: spec.frame,
 )
@@ -218,7 +225,7 @@ def test_a_user_type_registers_from_its_own_module(icub, height_type, tmp_path):
   </task>
 </taskset>""")
     specs = load_taskset(xml, icub)  # its element <clearance> is in the generated schema
-    assert specs.get("lift").extra == {"height": 0.9}
+    assert specs.get("lift").height == 0.9
     ctrl = WocraController(icub)
     add_taskset(ctrl, specs)
     icub.update(icub.home, np.zeros(icub.nv))
@@ -306,3 +313,47 @@ def test_the_protocol_reads_forms_from_the_registry(height_type):
     info = task_type_info()
     assert info["relposition"]["desired"]["fields"][0]["unit"] == "m"
     assert info["force"]["form"] == "wrench" and "reference" in info["relposition"]["elements"]
+
+
+# ====================================================================== spec records
+def test_a_spec_holds_its_types_record():
+    from dataclasses import field, make_dataclass, replace
+
+    from ocra_control.tasks.position import PositionFields
+    from ocra_control.taskset import TaskSpec
+
+    spec = TaskSpec("hand", "cartesian", frame="r_hand", kp=25.0)
+    assert isinstance(spec.record, PositionFields) and spec.frame == "r_hand"
+    assert TaskSpec(**spec.as_dict()) == spec and replace(spec, kp=1.0).frame == "r_hand"
+    assert spec.changed_fields() == {"kp": 25.0, "kd": 10.0, "frame": "r_hand"}
+    spec.axes = "xz"  # assigned through to the record
+    assert spec.record.axes == "xz" and spec != TaskSpec("hand", "cartesian", frame="r_hand")
+    with pytest.raises(AttributeError, match=r"has no field 'joints'.*cartesian type's own"):
+        spec.joints
+    with pytest.raises(AttributeError, match="has no field 'fram'"):
+        spec.fram = "x"
+    with pytest.raises(InvalidValueError, match=r"takes no keyword 'fram'.*did you mean 'frame'"):
+        TaskSpec("hand", "cartesian", fram="r_hand")
+    with pytest.raises(InvalidValueError, match="takes no keyword 'mu'"):
+        TaskSpec("c", "com", mu=0.3)
+    assert TaskSpec("t", "torque").own_fields() == {"joints": None, "desired_torque": None}
+    base = d.task_type("com")
+    for record, words in (
+        (make_dataclass("R", [("height", float)]), "has no default"),
+        (make_dataclass("R", [("weight", float, field(default=1.0))]), "every task spec has"),
+        (dict, "is not a dataclass"),
+    ):
+        with pytest.raises(InvalidValueError, match=words):
+            replace(base, name="mine", legacy=(), record=record)
+    with pytest.raises(InvalidValueError, match="SegmentFields and ContactFields"):
+        replace(d.task_type("pointcontact"), name="mine", legacy=(), record=base.record)
+    with pytest.raises(InvalidValueError, match="no 'contact' field"):
+        replace(d.task_type("force"), name="mine", aliases=(), record=base.record)
+
+
+def test_the_spec_names_no_record_may_take():
+    from ocra_control.taskset import TaskSpec
+
+    public = {n for n in dir(TaskSpec) if not n.startswith("_")}
+    own = {f for f in TaskSpec.__dataclass_fields__}
+    assert public | own <= d._SPEC_NAMES and own == d.SPEC_COMMON_FIELDS

@@ -405,9 +405,9 @@ def test_dump_of_a_controller_reads_back(fresh_icub):
     for s in specs:
         d = s.as_dict()
         d.update(transition=0.0, priorities={})
-        if s.desired_torque is None and s.type == "torque":
+        if s.type == "torque" and s.desired_torque is None:
             d["desired_torque"] = None
-        if s.desired_posture is not None:
+        if d.get("desired_posture") is not None:
             d["desired_posture"] = tuple(again.get(s.name).desired_posture)
         if s.weights is not None:
             d["weight"] = 1.0  # per-row weights replace the scalar one

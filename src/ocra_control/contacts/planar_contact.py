@@ -13,6 +13,7 @@ Point Jacobians, with ``r_i = R p_i`` the world offset of point ``p_i``::
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -160,6 +161,18 @@ def _planar_rows(
 
 
 # ====================================================================== description
+@dataclass
+class PlanarContactFields(_d.ContactFields, _d.SegmentFields):
+    """The fields of a ``planarcontact`` spec: its ``frame`` (the normal is its +z), what
+    every contact has (friction, force bounds, no-motion), and:
+
+    Attributes:
+        points: the contact points in ``frame`` [m].
+    """
+
+    points: tuple[_d.Vec3, ...] = ()
+
+
 def _read(r: Any) -> None:
     normal = r.contact_common()
     r.read_segment()
@@ -216,7 +229,8 @@ def _write(spec: Any, w: Any) -> None:
 
 
 DESCRIPTION = _d.register_task_type(_d.TaskType(
-    name="planarcontact", classes=(PlanarContact,), kind="contact", aliases=("contactset",),
+    name="planarcontact", classes=(PlanarContact,), kind="contact",
+    record=PlanarContactFields, aliases=("contactset",),
     legacy=("contactsettaskmanager",), params=dict(CONTACT_PARAMS),
     elements={"segment": "name", "offset": "poseVector", "weights": "numberList"},
     repeatable=frozenset({"offset"}),

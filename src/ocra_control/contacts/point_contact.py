@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -76,6 +77,13 @@ class PointContact(Contact):
 
 
 # ====================================================================== description
+@dataclass
+class PointContactFields(_d.ContactFields, _d.FrameFields):
+    """The fields of a ``pointcontact`` spec: the contact frame (``frame``, the point
+    ``offset`` [m], its rotation ``offset_orientation``: +z along the normal, into the
+    robot) and what every contact has (friction, force bounds, no-motion)."""
+
+
 def _read(r: Any) -> None:
     normal = r.contact_common()
     r.read_segment()
@@ -110,7 +118,7 @@ def _write(spec: Any, w: Any) -> None:
 
 
 DESCRIPTION = _d.register_task_type(_d.TaskType(
-    name="pointcontact", classes=(PointContact,), kind="contact",
+    name="pointcontact", classes=(PointContact,), kind="contact", record=PointContactFields,
     legacy=("contacttaskmanager",), params=dict(CONTACT_PARAMS),
     elements={"segment": "name", "offset": "poseVector", "weights": "numberList"},
     read=_read, build=_build, to_spec=_to_spec, write=_write,

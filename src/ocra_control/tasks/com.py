@@ -9,6 +9,7 @@ Residual over the selected axes ``k``::
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -102,12 +103,24 @@ class CoMTask(MotionTask):
 
 
 # ====================================================================== description
+@dataclass
+class CoMFields(_d.AxesFields):
+    """The fields of a ``com`` spec: the axes.
+
+    Attributes:
+        desired_position: the world target of the centre of mass [m] (``None``: it holds).
+    """
+
+    desired_position: _d.Vec3 | None = None
+
+
 def _read(r: Any) -> None:
+    axes = r.read_axes()
     for el in r.children.get("desired", [])[:1]:
         got = r.pose(el, position=True, rotation=False, what="a world CoM position x y z [m]")
         if got is not None:
             r.fields["desired_position"] = tuple(float(c) for c in got[0])
-    r.read_weights(len(r.fields.get("axes", "xyz")), "axis")
+    r.read_weights(len(axes), "axis")
 
 
 def _build(spec: Any, ctx: _d.BuildContext) -> CoMTask:
@@ -128,7 +141,8 @@ def _write(spec: Any, w: Any) -> None:
 
 
 DESCRIPTION = _d.register_task_type(_d.TaskType(
-    name="com", classes=(CoMTask,), kind="motion", legacy=("comtaskmanager",),
+    name="com", classes=(CoMTask,), kind="motion", record=CoMFields,
+    legacy=("comtaskmanager",),
     params={**_d.SERVO_PARAMS, "axes": "axes"},
     elements={"desired": "poseVector", "weights": "numberList"},
     read=_read, build=_build, to_spec=_to_spec, write=_write,

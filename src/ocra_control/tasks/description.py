@@ -8,6 +8,9 @@ describes ``pointcontact``...). The description is the only place that says:
 * the ``<params>`` attributes and child elements it takes (with their XSD types: the
   task-set schema is generated from the registry, see
   :func:`ocra_control.taskset.parser.schema_text`);
+* the fields of its specs beyond the ones every task has (``record``: a small dataclass,
+  often made of the shared groups below: :class:`SegmentFields`, :class:`PointFields`,
+  :class:`FrameFields`, :class:`AxesFields`, :class:`JointsFields`, :class:`ContactFields`);
 * how its XML is read into a :class:`~ocra_control.taskset.spec.TaskSpec` (``read``), how a
   spec becomes a task (``build``), how a task is read back into spec fields (``to_spec``)
   and how a spec is written as XML (``write``);
@@ -25,6 +28,7 @@ user's module registers its type when it is imported (import it before loading t
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
@@ -43,11 +47,22 @@ if TYPE_CHECKING:
 __all__ = [
     "COMMON_PARAMS",
     "SERVO_PARAMS",
+    "SPEC_COMMON_FIELDS",
+    "AxesFields",
     "BuildContext",
+    "ContactFields",
     "DesiredField",
     "DesiredForm",
+    "FrameFields",
+    "JointsFields",
+    "NoFields",
+    "PointFields",
+    "Quat",
+    "SegmentFields",
     "TaskType",
+    "Vec3",
     "description_of",
+    "record_fields",
     "register_task_type",
     "task_type",
     "task_type_names",
@@ -149,6 +164,131 @@ class BuildContext:
     contacts: Mapping[str, Any] = field(default_factory=dict)
 
 
+# ====================================================================== spec records
+Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
+
+#: The fields of :class:`~ocra_control.taskset.spec.TaskSpec` itself (every task has them)
+#: and its other public names: no type's record may use them.
+SPEC_COMMON_FIELDS = frozenset({
+    "name", "type", "kp", "kd", "weight", "weights", "level", "active", "transition",
+    "priorities", "record", "source", "line",
+})
+_SPEC_NAMES = SPEC_COMMON_FIELDS | {"description", "is_contact", "kd_is_critical", "label",
+                                    "target", "as_dict", "changed_fields", "own_fields"}
+
+
+@dataclass
+class NoFields:
+    """The record of a type whose specs have only the fields every task has."""
+
+
+@dataclass
+class SegmentFields:
+    """The robot frame a task or contact acts on.
+
+    Attributes:
+        frame: the frame's name on the model (``<segment>``); ``None`` until given.
+    """
+
+    frame: str | None = None
+
+
+@dataclass
+class PointFields(SegmentFields):
+    """A point of a frame.
+
+    Attributes:
+        offset: the point in ``frame`` [m].
+    """
+
+    offset: Vec3 = (0.0, 0.0, 0.0)
+
+
+@dataclass
+class FrameFields(PointFields):
+    """A frame task's controlled (or a contact's) frame: a point of a frame, turned.
+
+    Attributes:
+        offset_orientation: the rotation of the controlled frame in ``frame``, a unit
+            quaternion ``(w, x, y, z)`` (contacts: its +z axis is the surface normal, from
+            the environment into the robot).
+    """
+
+    offset_orientation: Quat = (1.0, 0.0, 0.0, 0.0)
+
+
+@dataclass
+class AxesFields:
+    """Selected world axes.
+
+    Attributes:
+        axes: the controlled world axes, a sorted combination of ``x``, ``y``, ``z``.
+    """
+
+    axes: str = "xyz"
+
+
+@dataclass
+class JointsFields:
+    """A selection of joints.
+
+    Attributes:
+        joints: actuated joint names, in the task's row order (``None``: every joint).
+    """
+
+    joints: tuple[str, ...] | None = None
+
+
+@dataclass
+class ContactFields:
+    """What every contact has beyond its frame.
+
+    Attributes:
+        mu: friction coefficient (> 0).
+        min_normal_force, max_normal_force: bounds of the normal force per contact point
+            [N].
+        hard: the no-motion rows as equalities (True) or as weighted rows (False).
+        no_motion: whether the contact has no-motion rows at all.
+    """
+
+    mu: float = 0.5
+    min_normal_force: float = 0.0
+    max_normal_force: float = math.inf
+    hard: bool = True
+    no_motion: bool = True
+
+
+def record_fields(record: Any) -> dict[str, Any]:
+    """A record's fields as a plain dict, in declaration order (values not copied)."""
+    return {f.name: getattr(record, f.name) for f in dataclasses.fields(record)}
+
+
+def _check_record(name: str, record: Any, kind: str, needs_contact: bool) -> None:
+    """Refuse a record that is not a dataclass whose fields all have defaults and none of
+    them a name of :class:`~ocra_control.taskset.spec.TaskSpec` itself; a contact's has the
+    contact groups, a type that acts on a contact has its ``contact`` field."""
+    if not (isinstance(record, type) and dataclasses.is_dataclass(record)):
+        raise InvalidValueError(f"task type {name!r}: record {record!r} is not a dataclass; "
+                                "expected a @dataclass class of the type's spec fields")
+    for f in dataclasses.fields(record):
+        if f.name in _SPEC_NAMES:
+            raise InvalidValueError(f"task type {name!r}: record field {f.name!r} is a name "
+                                    "every task spec has; expected another name")
+        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            raise InvalidValueError(f"task type {name!r}: record field {f.name!r} has no "
+                                    "default; expected a default for every field (a spec "
+                                    "of only a name and a type is valid)")
+    if kind == "contact" and not (issubclass(record, SegmentFields)
+                                  and issubclass(record, ContactFields)):
+        raise InvalidValueError(f"task type {name!r}: a contact's record must have "
+                                "SegmentFields and ContactFields (the checks between contacts "
+                                "read them); expected them among its bases")
+    if needs_contact and "contact" not in {f.name for f in dataclasses.fields(record)}:
+        raise InvalidValueError(f"task type {name!r} acts on a contact (needs_contact) but "
+                                "its record has no 'contact' field; expected one")
+
+
 class SpecError(ValueError):
     """A spec that cannot become a task (the builder reports it with its line)."""
 
@@ -163,6 +303,9 @@ class TaskType:
             :func:`description_of` finds a task's type by them.
         kind: ``"motion"``, ``"contact"``, ``"torque"`` or ``"force"`` (which unknowns the
             rows act on; contacts add force unknowns).
+        record: the dataclass of the type's own spec fields (every field with a default;
+            :class:`NoFields` if none): ``spec.record`` is one, and ``spec.frame`` reads its
+            field. Fields named ``desired_*`` hold the target (``None``: the task holds).
         read: ``read(reader)`` reads the type's own XML into ``reader.fields`` (spec fields);
             ``reader`` is the parser's task reader (see
             :class:`ocra_control.taskset.parser.TaskReader`: ``read_segment``, ``pose``,
@@ -198,6 +341,7 @@ class TaskType:
     write: Callable[[Any, Any], None]
     desired: DesiredForm
     label: Callable[[Any], str]
+    record: type = NoFields
     aliases: tuple[str, ...] = ()
     legacy: tuple[str, ...] = ()
     params: Mapping[str, str] = field(default_factory=dict)
@@ -219,6 +363,7 @@ class TaskType:
                                     f"one of {', '.join(KINDS)}")
         if not self.classes:
             raise InvalidValueError(f"task type {self.name!r}: expected at least one class")
+        _check_record(self.name, self.record, self.kind, self.needs_contact)
 
     @property
     def servo(self) -> bool:

@@ -13,6 +13,7 @@ sensor); without a measurement the servo is open-loop (``w* = w_ref``).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -154,7 +155,45 @@ class ContactForceTask(Task):
 _ALL = ("fx", "fy", "fz", "tx", "ty", "tz")
 
 
+@dataclass
+class ForceFields:
+    """The fields of a ``force`` spec (its ``kp`` [-] is the spec's common gain).
+
+    Attributes:
+        contact: the contact task whose wrench is servoed.
+        ki: the integral gain of the PI servo [1/s].
+        components: the servoed wrench components, among ``fx fy fz tx ty tz``.
+        desired_wrench: the target ``[fx fy fz tx ty tz]`` [N, Nm], world-aligned
+            (``None``: zero).
+    """
+
+    contact: str | None = None
+    ki: float = 0.0
+    components: str = "fx fy fz"
+    desired_wrench: tuple[float, ...] | None = None
+
+
+def _read_params(r: Any) -> None:
+    """``ki`` and ``components`` of ``<params>``."""
+    p = r.params
+    if p is None:
+        return
+    ki = r.number(p, "ki")
+    if ki is not None:
+        r.fields["ki"] = ki
+    if p.get("components") is not None:
+        comps = p.get("components").split()
+        if not comps:
+            r.error(p, "components=\"\" selects nothing; expected some of fx fy fz tx ty tz")
+        elif len(set(comps)) != len(comps):
+            r.error(p, f"components=\"{p.get('components')}\" repeats a component; expected "
+                    "each at most once")
+        else:
+            r.fields["components"] = " ".join(comps)
+
+
 def _read(r: Any) -> None:
+    _read_params(r)
     els = r.children.get("contact")
     if not els:
         r.error(None, f"{r.what} has no <contact>; expected <contact>NAME</contact> naming a "
@@ -212,7 +251,8 @@ def _write(spec: Any, w: Any) -> None:
 
 
 DESCRIPTION = _d.register_task_type(_d.TaskType(
-    name="force", classes=(ContactForceTask,), kind="force", aliases=("wrench",),
+    name="force", classes=(ContactForceTask,), kind="force", record=ForceFields,
+    aliases=("wrench",),
     params={"kp": "nonNegative", "ki": "nonNegative", "components": "componentList"},
     elements={"contact": "name", "desired": "poseVector", "weights": "numberList"},
     read=_read, build=_build, to_spec=_to_spec, write=_write,

@@ -6,6 +6,7 @@ the world-frame rotation vector from the current orientation to the desired one.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -91,6 +92,19 @@ class OrientationTask(FrameTask):
 
 
 # ====================================================================== description
+@dataclass
+class OrientationFields(_d.FrameFields):
+    """The fields of an ``orientation`` spec: the frame (``frame``, ``offset``,
+    ``offset_orientation``).
+
+    Attributes:
+        desired_orientation: the world target, a unit quaternion ``(w, x, y, z)``
+            (``None``: it holds).
+    """
+
+    desired_orientation: _d.Quat | None = None
+
+
 def _read(r: Any) -> None:
     r.frame_task(position=False, rotation=True, rows=3)
 
@@ -115,7 +129,7 @@ def _write(spec: Any, w: Any) -> None:
 
 
 DESCRIPTION = _d.register_task_type(_d.TaskType(
-    name="orientation", classes=(OrientationTask,), kind="motion",
+    name="orientation", classes=(OrientationTask,), kind="motion", record=OrientationFields,
     legacy=("segorientationtaskmanager",), params=dict(_d.SERVO_PARAMS),
     elements={"segment": "name", "offset": "poseVector", "desired": "poseVector",
               "weights": "numberList"},

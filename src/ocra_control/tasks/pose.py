@@ -5,6 +5,7 @@ Rows ``[linear; angular]``, world-aligned; error ``[p_des - p; log(R_des R^T)]``
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -108,8 +109,22 @@ class PoseTask(FrameTask):
 
 
 # ====================================================================== description
+@dataclass
+class PoseFields(_d.AxesFields, _d.FrameFields):
+    """The fields of a ``pose`` spec: the frame, the axes of its position part.
+
+    Attributes:
+        desired_position: the world target position [m].
+        desired_orientation: the world target orientation ``(w, x, y, z)`` (both or neither:
+            ``None`` holds the pose).
+    """
+
+    desired_position: _d.Vec3 | None = None
+    desired_orientation: _d.Quat | None = None
+
+
 def _read(r: Any) -> None:
-    r.frame_task(position=True, rotation=True, rows=len(r.fields.get("axes", "xyz")) + 3)
+    r.frame_task(position=True, rotation=True, rows=len(r.read_axes()) + 3)
 
 
 def _build(spec: Any, ctx: _d.BuildContext) -> PoseTask:
@@ -142,7 +157,8 @@ def _write(spec: Any, w: Any) -> None:
 
 
 DESCRIPTION = _d.register_task_type(_d.TaskType(
-    name="pose", classes=(PoseTask,), kind="motion", legacy=("segposetaskmanager",),
+    name="pose", classes=(PoseTask,), kind="motion", record=PoseFields,
+    legacy=("segposetaskmanager",),
     params={**_d.SERVO_PARAMS, "axes": "axes"},
     elements={"segment": "name", "offset": "poseVector", "desired": "poseVector",
               "weights": "numberList"},

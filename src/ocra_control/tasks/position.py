@@ -6,6 +6,7 @@ accelerations of ``p`` along the selected axes [m/s^2]; error ``e = p_des - p``.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -20,9 +21,12 @@ from .description import (
     LINEAR_RATE,
     POSITION,
     SERVO_PARAMS,
+    AxesFields,
     BuildContext,
     DesiredForm,
+    FrameFields,
     TaskType,
+    Vec3,
     common_kwargs,
     frame_fields,
     register_task_type,
@@ -126,8 +130,19 @@ class PositionTask(FrameTask):
 
 
 # ====================================================================== description
+@dataclass
+class PositionFields(AxesFields, FrameFields):
+    """The fields of a ``cartesian`` spec: the point (``frame``, ``offset``), the axes.
+
+    Attributes:
+        desired_position: the world target of the point [m] (``None``: it holds).
+    """
+
+    desired_position: Vec3 | None = None
+
+
 def _read(r: Any) -> None:
-    r.frame_task(position=True, rotation=False, rows=len(r.fields.get("axes", "xyz")))
+    r.frame_task(position=True, rotation=False, rows=len(r.read_axes()))
 
 
 def _build(spec: Any, ctx: BuildContext) -> PositionTask:
@@ -150,7 +165,7 @@ def _write(spec: Any, w: Any) -> None:
 
 
 DESCRIPTION = register_task_type(TaskType(
-    name="cartesian", classes=(PositionTask,), kind="motion",
+    name="cartesian", classes=(PositionTask,), kind="motion", record=PositionFields,
     legacy=("segcartesiantaskmanager",),
     params={**SERVO_PARAMS, "axes": "axes"},
     elements={"segment": "name", "offset": "poseVector", "desired": "poseVector",

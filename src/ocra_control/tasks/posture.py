@@ -10,6 +10,7 @@ The Jacobian is a constant selection, the drift is zero.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -179,6 +180,24 @@ def _posture_servo(
 
 
 # ====================================================================== description
+@dataclass
+class FullPostureFields:
+    """The fields of a ``fullposture`` spec.
+
+    Attributes:
+        desired_posture: joint targets [rad or m], one per actuated joint; ``None`` entries
+            (and a ``None`` vector) hold the joint where it is when the task is added.
+    """
+
+    desired_posture: tuple[float | None, ...] | None = None
+
+
+@dataclass
+class PartialPostureFields(FullPostureFields, _d.JointsFields):
+    """The fields of a ``partialposture`` spec: its ``joints`` and their
+    ``desired_posture`` (one entry per selected joint, in their order)."""
+
+
 def posture_target(spec: Any, model: RobotModel, joints: list[str]) -> np.ndarray | None:
     """Desired joint positions of a spec; ``None`` entries hold the joint's current (or home)
     value."""
@@ -245,7 +264,11 @@ def _to_spec_partial(task: PartialPostureTask) -> dict[str, Any]:
     return {**_to_spec_full(task), "joints": tuple(task.joints)}
 
 
-def _write(spec: Any, w: Any) -> None:
+def _write_full(spec: Any, w: Any) -> None:
+    w.joint_values(spec.desired_posture, None)
+
+
+def _write_partial(spec: Any, w: Any) -> None:
     w.joint_values(spec.desired_posture, spec.joints)
 
 
@@ -259,20 +282,22 @@ _POSTURE_FORM = _d.DesiredForm(
 
 
 FULL_DESCRIPTION = _d.register_task_type(_d.TaskType(
-    name="fullposture", classes=(FullPostureTask,), kind="motion",
+    name="fullposture", classes=(FullPostureTask,), kind="motion", record=FullPostureFields,
     legacy=("fullposturetaskmanager",), params=dict(_d.SERVO_PARAMS),
     elements={"desired": "poseVector", "joints": "jointsType", "weights": "numberList"},
-    read=_read_full, build=_build_full, to_spec=_to_spec_full, write=_write,
+    read=_read_full, build=_build_full, to_spec=_to_spec_full, write=_write_full,
     desired=_POSTURE_FORM, label=lambda spec: "all joints",
     doc="posture of every actuated joint", rank=4,
 ))
 
 PARTIAL_DESCRIPTION = _d.register_task_type(_d.TaskType(
     name="partialposture", classes=(PartialPostureTask,), kind="motion",
+    record=PartialPostureFields,
     legacy=("partialposturetaskmanager",), params=dict(_d.SERVO_PARAMS),
     elements={"desired": "poseVector", "joints": "jointsType", "jointIndexes": "indexList",
               "weights": "numberList"},
-    read=_read_partial, build=_build_partial, to_spec=_to_spec_partial, write=_write,
+    read=_read_partial, build=_build_partial, to_spec=_to_spec_partial,
+    write=_write_partial,
     desired=_POSTURE_FORM, label=lambda spec: f"{len(spec.joints or ())} joints",
     doc="posture of some joints", rank=5,
 ))

@@ -24,6 +24,7 @@ walks through it.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -133,6 +134,20 @@ class RelativePositionTask(MotionTask):
 
 
 # ====================================================================== description
+@dataclass
+class RelativePositionFields(_d.PointFields):
+    """The fields of a ``relposition`` spec: the point (``frame`` A, ``offset`` in A [m]).
+
+    Attributes:
+        reference: the frame B the position is measured from, and in whose axes.
+        desired_position: the target position of the point relative to B, in B's axes [m]
+            (``None``: it holds).
+    """
+
+    reference: str | None = None
+    desired_position: _d.Vec3 | None = None
+
+
 def _read(r: Any) -> None:
     """``<segment>`` A, ``<reference>`` B, optional ``<offset x y z/>`` in A and
     ``<desired x y z/>`` (or text) in B's axes, ``<weights>`` (3)."""
@@ -150,7 +165,7 @@ def _read(r: Any) -> None:
             r.error(refs[0], f"the reference of {r.what} is its own segment '{frame}'; "
                     "expected another frame")
         else:
-            r.fields["extra"] = {"reference": frame}
+            r.fields["reference"] = frame
     for el in r.children.get("offset", [])[:1]:
         got = r.pose(el, position=True, rotation=False, what="a point x y z in the segment [m]")
         if got is not None:
@@ -164,11 +179,10 @@ def _read(r: Any) -> None:
 
 
 def _build(spec: Any, ctx: _d.BuildContext) -> RelativePositionTask:
-    reference = spec.extra.get("reference")
-    if reference is None:
+    if spec.reference is None:
         raise _d.SpecError(f"relposition task {spec.name!r}: no reference frame; expected "
-                           "extra={'reference': FRAME}")
-    task = RelativePositionTask(spec.name, spec.frame, reference, offset=spec.offset,
+                           "reference=FRAME")
+    task = RelativePositionTask(spec.name, spec.frame, spec.reference, offset=spec.offset,
                                 **_d.servo_kwargs(spec), **_d.common_kwargs(spec))
     if spec.desired_position is not None:
         task.set_desired(spec.desired_position)
@@ -178,18 +192,19 @@ def _build(spec: Any, ctx: _d.BuildContext) -> RelativePositionTask:
 def _to_spec(task: RelativePositionTask) -> dict[str, Any]:
     return {**_d.servo_fields(task), "frame": task.frame,
             "offset": tuple(float(c) for c in task.offset),
-            "extra": {"reference": task.reference},
+            "reference": task.reference,
             "desired_position": _d.vec(task.desired_position)}
 
 
 def _write(spec: Any, w: Any) -> None:
-    w.sub("reference", spec.extra["reference"])
+    w.sub("reference", spec.reference)
     w.offset()
     w.desired_pose(position=spec.desired_position)
 
 
 DESCRIPTION = _d.register_task_type(_d.TaskType(
     name="relposition", classes=(RelativePositionTask,), kind="motion",
+    record=RelativePositionFields,
     aliases=("relativeposition",),
     params=dict(_d.SERVO_PARAMS),
     elements={"segment": "name", "reference": "name", "offset": "poseVector",
@@ -200,6 +215,6 @@ DESCRIPTION = _d.register_task_type(_d.TaskType(
         _d.DesiredField("velocity", (3,), "m/s", "in the reference frame's axes"),
         _d.DesiredField("acceleration", (3,), "m/s^2", "in the reference frame's axes"),
         "position of the point relative to the reference frame, in its axes"),
-    label=lambda spec: f"{spec.frame} from {spec.extra.get('reference')}",
+    label=lambda spec: f"{spec.frame} from {spec.reference}",
     doc="position of a point of one frame relative to another frame, in its axes",
 ))

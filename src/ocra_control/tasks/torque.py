@@ -8,6 +8,7 @@ Residual over the selected joints ``k`` (block ``tau``)::
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -87,6 +88,17 @@ class TorqueTask(Task):
 
 
 # ====================================================================== description
+@dataclass
+class TorqueFields(_d.JointsFields):
+    """The fields of a ``torque`` spec: its ``joints`` (``None``: every actuated joint).
+
+    Attributes:
+        desired_torque: torque targets [Nm], one per joint (``None``: zero).
+    """
+
+    desired_torque: tuple[float, ...] | None = None
+
+
 def _read(r: Any) -> None:
     got = r.selected_joints(required=False)
     if got is None:
@@ -127,7 +139,7 @@ def _write(spec: Any, w: Any) -> None:
 
 
 DESCRIPTION = _d.register_task_type(_d.TaskType(
-    name="torque", classes=(TorqueTask,), kind="torque",
+    name="torque", classes=(TorqueTask,), kind="torque", record=TorqueFields,
     elements={"desired": "poseVector", "joints": "jointsType", "jointIndexes": "indexList",
               "weights": "numberList"},
     read=_read, build=_build, to_spec=_to_spec, write=_write,

@@ -23,7 +23,7 @@ from lxml import etree
 from ocra_utils import OcraError, TaskSetError
 
 from ..tasks.base import Task
-from ..tasks.description import description_of, task_type
+from ..tasks.description import SegmentFields, description_of, task_type
 from .spec import LimitsSpec, TaskSet, TaskSpec
 
 __all__ = ["TaskWriter", "dump_taskset", "spec_from_task", "specs_from_controller"]
@@ -116,7 +116,8 @@ class TaskWriter:
     the common ``weight``, ``hierarchyLevel``, ``active``, ``transition`` follow the type's);
     :meth:`sub` adds a child element; :meth:`num`/:meth:`nums` format numbers exactly; the
     common parts: :meth:`axes`, :meth:`offset`, :meth:`desired_pose`, :meth:`joint_values`.
-    ``<segment>`` (from ``spec.frame``), ``<weights>`` and ``<priority>`` are written here.
+    ``<segment>`` (the ``frame`` of a record with :class:`SegmentFields`), ``<weights>`` and
+    ``<priority>`` are written here.
     """
 
     num = staticmethod(_num)
@@ -139,12 +140,12 @@ class TaskWriter:
     def offset(self) -> None:
         """One ``<offset>`` (point and rotation in the segment) when not the identity."""
         spec = self.spec
-        if tuple(spec.offset) == (0.0, 0.0, 0.0) and tuple(spec.offset_orientation) == _IDENTITY:
+        turn = tuple(getattr(spec.record, "offset_orientation", _IDENTITY))  # a point: none
+        if tuple(spec.offset) == (0.0, 0.0, 0.0) and turn == _IDENTITY:
             return
         attrs = dict(zip(("x", "y", "z"), (_num(c) for c in spec.offset), strict=True))
-        if tuple(spec.offset_orientation) != _IDENTITY:
-            attrs.update(zip(("qw", "qx", "qy", "qz"),
-                             (_num(c) for c in spec.offset_orientation), strict=True))
+        if turn != _IDENTITY:
+            attrs.update(zip(("qw", "qx", "qy", "qz"), (_num(c) for c in turn), strict=True))
         self.sub("offset", **attrs)
 
     def desired_pose(self, *, position: Iterable[float] | None = None,
@@ -190,7 +191,7 @@ def _task_element(parent: etree._Element, spec: TaskSpec) -> None:
         w.params["kp"] = _num(spec.kp)
         if not spec.kd_is_critical:
             w.params["kd"] = _num(spec.kd)
-    if spec.frame is not None:
+    if isinstance(spec.record, SegmentFields) and spec.frame is not None:
         w.sub("segment", spec.frame)
     desc.write(spec, w)
     w.params["weight"] = _num(spec.weight)

@@ -385,11 +385,10 @@ class TaskReader:
         f = self.fields
         if p is None:
             return
-        for attr, key in (("kp", "kp"), ("kd", "kd"), ("ki", "ki"), ("weight", "weight"),
-                          ("transition", "transition")):
+        for attr in ("kp", "kd", "weight", "transition"):
             value = self.number(p, attr)
             if value is not None:
-                f[key] = value
+                f[attr] = value
         if p.get("hierarchyLevel") is not None:
             try:
                 f["level"] = int(p.get("hierarchyLevel"))
@@ -398,26 +397,24 @@ class TaskReader:
                            "expected an integer >= 0")
         if p.get("active") is not None:
             f["active"] = self.flag(p, "active")
-        if p.get("axes") is not None:
-            axes = p.get("axes").strip().lower()
-            if axes == "none":
-                self.error(p, f"axes=\"{p.get('axes')}\" selects no axis; expected a "
-                           "combination of x, y and z (leave the task out to control nothing)")
-            elif len(set(axes)) != len(axes):
-                self.error(p, f"axes=\"{p.get('axes')}\" repeats an axis; expected each of "
-                           "x, y, z at most once")
-            else:
-                f["axes"] = "".join(sorted(axes))
-        if p.get("components") is not None:
-            comps = p.get("components").split()
-            if not comps:
-                self.error(p, "components=\"\" selects nothing; expected some of fx fy fz "
-                           "tx ty tz")
-            elif len(set(comps)) != len(comps):
-                self.error(p, f"components=\"{p.get('components')}\" repeats a component; "
-                           "expected each at most once")
-            else:
-                f["components"] = " ".join(comps)
+
+    def read_axes(self) -> str:
+        """The ``axes`` of ``<params>`` into ``fields`` (sorted, lower case); returns them
+        (``"xyz"`` when not given or wrong)."""
+        p = self.params
+        if p is None or p.get("axes") is None:
+            return "xyz"
+        axes = p.get("axes").strip().lower()
+        if axes == "none":
+            self.error(p, f"axes=\"{p.get('axes')}\" selects no axis; expected a "
+                       "combination of x, y and z (leave the task out to control nothing)")
+        elif len(set(axes)) != len(axes):
+            self.error(p, f"axes=\"{p.get('axes')}\" repeats an axis; expected each of "
+                       "x, y, z at most once")
+        else:
+            self.fields["axes"] = "".join(sorted(axes))
+            return self.fields["axes"]
+        return "xyz"
 
     def read_priorities(self) -> None:
         out: dict[str, float] = {}
@@ -891,7 +888,7 @@ def _cross_checks(
                 if spec.type == "pointcontact" and spec.name not in ctx.explicit_hard:
                     spec.hard = False
     clashes: dict[str, list[TaskSpec]] = {}
-    for first, other in hard_contact_clashes(ctx.model, specs):
+    for first, other in hard_contact_clashes(ctx.model, [s for s in specs if s.is_contact]):
         clashes.setdefault(first.name, [first]).append(other)
     for hard in clashes.values():
         listing = ", ".join(f"'{s.name}' (line {s.line})" for s in hard)
@@ -905,7 +902,9 @@ def _cross_checks(
     for spec in specs:
         if not spec.is_contact or spec.frame is None:
             continue
-        R = ctx.home_rotation(spec.frame) @ spec_rotation(spec.offset_orientation)
+        # the contact frame in its segment (a record without a rotation: the segment's)
+        turn = getattr(spec.record, "offset_orientation", (1.0, 0.0, 0.0, 0.0))
+        R = ctx.home_rotation(spec.frame) @ spec_rotation(turn)
         if R[2, 2] < -0.5:
             hint = ("normal=\"-z\" (OCRA's convention) is the default of pointcontact"
                     if spec.type == "pointcontact" else "normal=\"+z\" is the default")

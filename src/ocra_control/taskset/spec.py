@@ -24,17 +24,17 @@ a spec came from; they take no part in equality, so that ``load(dump(specs)) == 
 
 from __future__ import annotations
 
-import math
+import dataclasses
 import warnings
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
-from ocra_utils import InvalidValueError
+from ocra_utils import InvalidValueError, close_matches
 
 # Importing the task packages registers the built-in task types.
 from .. import contacts as _contacts  # noqa: F401
 from .. import tasks as _tasks  # noqa: F401
-from ..tasks.description import TaskType, task_type, task_types
+from ..tasks.description import TaskType, record_fields, task_type, task_types
 
 __all__ = [
     "CONTACT_TYPES",
@@ -54,26 +54,29 @@ MOTION_TYPES = tuple(t.name for t in task_types() if t.kind == "motion")
 #: Built-in contact types (force unknowns, friction pyramids, no-motion rows).
 CONTACT_TYPES = tuple(t.name for t in task_types() if t.is_contact)
 
-Vec3 = tuple[float, float, float]
-Quat = tuple[float, float, float, float]
-
-
-@dataclass
+@dataclass(init=False, repr=False)
 class TaskSpec:
-    """One task, as a task set states it (defaults applied by ``__post_init__``).
+    """One task, as a task set states it (defaults applied at construction).
+
+    A spec holds what every task has (the attributes below) and its type's own
+    **record** (:attr:`record`, an instance of the dataclass its type declares,
+    :attr:`~ocra_control.tasks.description.TaskType.record`: a cartesian spec's ``frame``,
+    ``offset``, ``axes``, ``desired_position``...). It reads as one flat record:
+    ``TaskSpec("hand", "cartesian", frame="r_hand", kp=25.0)`` takes the type's fields as
+    keywords, ``spec.frame`` reads (and assigns) the record's field, :meth:`as_dict` is
+    flat, so ``TaskSpec(**spec.as_dict()) == spec``. A field the type does not have raises
+    ``AttributeError`` when read, :class:`~ocra_utils.InvalidValueError` as a keyword.
 
     Attributes:
         name: unique task name.
         type: a registered task type (:func:`~ocra_control.tasks.description.task_types`).
-        frame: the robot frame (``<segment>``) of frame tasks and contacts, else ``None``.
-        offset: point in ``frame`` [m] (frame tasks, point contacts).
-        offset_orientation: rotation of the controlled/contact frame in ``frame``,
-            quaternion ``(w, x, y, z)``.
-        points: contact points of a planar contact in ``frame`` [m].
-        axes: controlled world axes of cartesian, pose (position part) and CoM tasks.
-        joints: joint names of partial postures and torque tasks (``None``: all joints).
-        kp, kd: servo gains [1/s^2], [1/s]; force tasks: kp [-] (with ``ki`` [1/s]).
-        ki: integral gain of force tasks [1/s].
+        kp, kd: the gains of the task's servo. Motion tasks and contacts: ``kp`` [1/s^2],
+            ``kd`` [1/s] (default ``2 sqrt(kp)``; contacts servo their no-motion rows).
+            Force tasks: ``kp`` [-] is the proportional gain of their PI wrench servo (the
+            integral gain ``ki`` is a field of their record), ``kd`` is 0. Torque tasks have
+            no servo: both are 0, and neither is read nor written. They live here rather
+            than in the records because every tool shows, sets and compares them alike
+            (``ocra-taskset``'s table, the server's gains, :attr:`kd_is_critical`).
         weight: scalar weight (>= 0).
         weights: per-row weights, or ``None`` to use ``weight`` on every row.
         level: priority level, 0 highest.
@@ -82,68 +85,79 @@ class TaskSpec:
             task in (and later changes); 0 is at once.
         priorities: hybrid-controller priority coefficients of this task over others,
             ``{other task: coefficient in [0, 1]}``.
-        desired_position: world target [m] of cartesian, pose and CoM tasks.
-        desired_orientation: world target orientation ``(w, x, y, z)`` (orientation, pose).
-        desired_posture: joint targets of postures [rad or m]; ``None`` entries (and a
-            ``None`` vector) hold the joint where it is when the task is added.
-        desired_torque: torque targets [Nm] (torque tasks; ``None`` is zero).
-        desired_wrench: wrench target ``[fx fy fz tx ty tz]`` [N, Nm] (force tasks).
-        mu: friction coefficient of contacts.
-        min_normal_force, max_normal_force: normal force bounds per contact point [N].
-        hard: contact no-motion as equality (True) or weighted rows (False).
-        no_motion: whether the contact has no-motion rows at all.
-        contact: the contact task a force task acts on.
-        components: the wrench components a force task servos.
-        extra: the fields of task types that the common ones above do not cover (a user's
-            task type reads, builds and writes them; e.g. ``{"reference": "l_sole"}``).
+        record: the type's own fields (see above).
         source, line: where the spec was read (not compared).
     """
 
     name: str
     type: str
-    frame: str | None = None
-    offset: Vec3 = (0.0, 0.0, 0.0)
-    offset_orientation: Quat = (1.0, 0.0, 0.0, 0.0)
-    points: tuple[Vec3, ...] = ()
-    axes: str = "xyz"
-    joints: tuple[str, ...] | None = None
-    kp: float | None = None
-    kd: float | None = None
-    ki: float = 0.0
-    weight: float | None = None
-    weights: tuple[float, ...] | None = None
-    level: int = 0
-    active: bool = True
-    transition: float = 0.0
-    priorities: dict[str, float] = field(default_factory=dict)
-    desired_position: Vec3 | None = None
-    desired_orientation: Quat | None = None
-    desired_posture: tuple[float | None, ...] | None = None
-    desired_torque: tuple[float, ...] | None = None
-    desired_wrench: tuple[float, ...] | None = None
-    mu: float = 0.5
-    min_normal_force: float = 0.0
-    max_normal_force: float = math.inf
-    hard: bool = True
-    no_motion: bool = True
-    contact: str | None = None
-    components: str = "fx fy fz"
-    extra: dict[str, Any] = field(default_factory=dict)
-    source: str = field(default="<python>", compare=False)
-    line: int | None = field(default=None, compare=False)
+    kp: float
+    kd: float
+    weight: float
+    weights: tuple[float, ...] | None
+    level: int
+    active: bool
+    transition: float
+    priorities: dict[str, float]
+    record: Any
+    source: str = field(compare=False)
+    line: int | None = field(compare=False)
 
-    def __post_init__(self) -> None:
+    def __init__(
+        self, name: str, type: str, *, kp: float | None = None, kd: float | None = None,
+        weight: float | None = None, weights: tuple[float, ...] | None = None, level: int = 0,
+        active: bool = True, transition: float = 0.0,
+        priorities: dict[str, float] | None = None, record: Any = None,
+        source: str = "<python>", line: int | None = None, **fields: Any,
+    ) -> None:
         try:
-            desc = task_type(self.type)
+            desc = task_type(type)
         except InvalidValueError as exc:
-            raise InvalidValueError(f"task spec {self.name!r}: {exc}") from None
-        self.type = desc.name
-        if self.kp is None:
-            self.kp = desc.default_kp
-        if self.kd is None:
-            self.kd = desc.default_kd(self.kp)
-        if self.weight is None:
-            self.weight = desc.default_weight
+            raise InvalidValueError(f"task spec {name!r}: {exc}") from None
+        unknown = [k for k in fields if k not in _names(desc.record)]
+        if unknown:
+            raise InvalidValueError(_no_field(name, desc, unknown[0], "takes no keyword"))
+        if record is None:
+            record = desc.record(**fields)
+        elif not isinstance(record, desc.record):
+            raise InvalidValueError(f"task spec {name!r}: record {record!r}; expected a "
+                                    f"{desc.record.__name__} (the {desc.name} type's record)")
+        elif fields:
+            record = dataclasses.replace(record, **fields)
+        kp = desc.default_kp if kp is None else kp
+        values = {
+            "name": name, "type": desc.name, "kp": kp,
+            "kd": desc.default_kd(kp) if kd is None else kd,
+            "weight": desc.default_weight if weight is None else weight, "weights": weights,
+            "level": level, "active": active, "transition": transition,
+            "priorities": {} if priorities is None else priorities, "record": record,
+            "source": source, "line": line,
+        }
+        for key, value in values.items():
+            object.__setattr__(self, key, value)
+
+    # ------------------------------------------------------------------ the record
+    def __getattr__(self, name: str) -> Any:
+        # only called when ``name`` is none of the spec's own attributes
+        record = self.__dict__.get("record")
+        if record is None or name.startswith("__"):
+            raise AttributeError(name)
+        if name in _names(type(record)):
+            return getattr(record, name)
+        raise AttributeError(_no_field(self.name, task_type(self.type), name, "has no field"))
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in _OWN:
+            object.__setattr__(self, name, value)
+        elif name in _names(type(self.record)):
+            setattr(self.record, name, value)
+        else:
+            raise AttributeError(_no_field(self.name, task_type(self.type), name,
+                                           "has no field"))
+
+    def own_fields(self) -> dict[str, Any]:
+        """The fields of the type's record, as a plain dict (values not copied)."""
+        return record_fields(self.record)
 
     # ------------------------------------------------------------------ helpers
     @property
@@ -173,16 +187,39 @@ class TaskSpec:
         return self.label()
 
     def as_dict(self) -> dict[str, Any]:
-        """The fields as a plain dict (``source`` and ``line`` included)."""
-        return {f.name: getattr(self, f.name) for f in fields(self)}
+        """Every field as one flat dict: the common ones, the record's, ``source`` and
+        ``line`` (``TaskSpec(**spec.as_dict())`` is an equal spec)."""
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        del out["record"]
+        tail = {k: out.pop(k) for k in ("source", "line")}
+        return {**out, **self.own_fields(), **tail}
 
     def changed_fields(self) -> dict[str, Any]:
         """The fields that differ from a spec of the same name and type with only defaults."""
-        base = TaskSpec(self.name, self.type)
-        return {
-            f.name: getattr(self, f.name) for f in fields(self)
-            if f.compare and getattr(self, f.name) != getattr(base, f.name)
-        }
+        base = TaskSpec(self.name, self.type).as_dict()
+        return {k: v for k, v in self.as_dict().items()
+                if k not in ("source", "line") and v != base[k]}
+
+    def __repr__(self) -> str:
+        body = ", ".join(f"{k}={v!r}" for k, v in self.as_dict().items())
+        return f"TaskSpec({body})"
+
+
+_OWN = frozenset(f.name for f in dataclasses.fields(TaskSpec))
+
+
+def _names(record: type) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(record))
+
+
+def _no_field(name: str, desc: TaskType, key: str, what: str) -> str:
+    """``task spec 'x' (type cartesian) has no field 'fram'; expected ...``."""
+    own = _names(desc.record)
+    near = close_matches(key, own)
+    hint = f" (did you mean {', '.join(repr(n) for n in near)}?)" if near else ""
+    listing = ", ".join(own) if own else "none"
+    return (f"task spec {name!r} ({desc.name} type) {what} {key!r}; expected one of the "
+            f"common fields or the {desc.name} type's own: {listing}{hint}")
 
 
 @dataclass
