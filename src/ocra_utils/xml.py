@@ -13,7 +13,9 @@ XML format of the project:
   value must look like (the simple types' facets, and their ``xs:documentation`` for the
   words), and writes ``file:line: what is wrong; expected what`` sentences, unknown names
   with close matches. No message depends on libxml2's wording; libxml2 validates too, as a
-  safety net for rules these checks do not cover.
+  safety net for rules these checks do not cover. Each value is converted once, there: the
+  typed values (numbers, booleans, integers, lists, names) are kept in a
+  :class:`TypedValues` for the reader.
 * :class:`Problems` collects ``(line, message)`` pairs and raises them all at once as one
   :class:`~ocra_utils.errors.TaskSetError` (``problems`` holds one ``file:line: message``
   string per problem, sorted by line).
@@ -29,6 +31,7 @@ import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from lxml import etree
 
@@ -39,6 +42,7 @@ __all__ = [
     "AttributeInfo",
     "ElementInfo",
     "Problems",
+    "TypedValues",
     "XmlDocument",
     "XmlSchema",
     "XmlWarning",
@@ -469,6 +473,46 @@ def _documentation(node: etree._Element) -> str:
     return " ".join(doc.text.split())
 
 
+class TypedValues:
+    """The values :meth:`XmlSchema.validate` converted, by element: what a reader reads
+    instead of parsing the text again.
+
+    :meth:`attr` gives an attribute's typed value, :meth:`text` the element's text's (see
+    :meth:`XmlSchema.convert` for the types). A value the schema refused reads as ``None``
+    (its problem is already reported); an element the validation did not reach raises
+    ``LookupError``.
+    """
+
+    _REFUSED = object()
+
+    def __init__(self) -> None:
+        self._values: dict[tuple[etree._Element, str | None], Any] = {}
+
+    def record(self, element: etree._Element, attr: str | None, typed: Any,
+               ok: bool = True) -> None:
+        """Keep the typed value of ``element``'s attribute ``attr`` (``None``: its text)."""
+        self._values[element, attr] = typed if ok else self._REFUSED
+
+    def attr(self, element: etree._Element, name: str) -> Any:
+        """The typed value of attribute ``name``, or ``None`` if absent or refused."""
+        if name not in element.attrib:
+            return None
+        return self._get(element, name)
+
+    def text(self, element: etree._Element) -> Any:
+        """The typed value of the element's text, or ``None`` if refused."""
+        return self._get(element, None)
+
+    def _get(self, element: etree._Element, key: str | None) -> Any:
+        try:
+            typed = self._values[element, key]
+        except KeyError:
+            what = "its text" if key is None else f"attribute {key!r}"
+            raise LookupError(f"<{element.tag}> (line {element.sourceline}): {what} was not "
+                              "validated; expected an element the schema checked") from None
+        return None if typed is self._REFUSED else typed
+
+
 class XmlSchema:
     """An XSD, ready to validate trees and to explain what each element may contain.
 
@@ -572,9 +616,11 @@ class XmlSchema:
         return self.elements.get(path)
 
     # ------------------------------------------------------------------ validation
-    def validate(self, root: etree._Element, problems: Problems) -> list[etree._Element]:
+    def validate(self, root: etree._Element, problems: Problems,
+                 values: TypedValues | None = None) -> list[etree._Element]:
         """Check ``root`` against the schema; add one problem per error; return the faulty
-        elements.
+        elements. ``values``, if given, receives the typed value of every attribute and of
+        every text of simple content (:meth:`convert`): the reader reads them from there.
 
         The checks are this class's own, driven by the schema's index (:meth:`info`): the
         element names each element may contain, its attributes (known, required) and the
@@ -593,9 +639,10 @@ class XmlSchema:
             ))
             return [root]
         stack = [(root, root.tag)]
+        values = TypedValues() if values is None else values
         while stack:
             element, path = stack.pop()
-            stack.extend(self._check_element(element, path, problems, faulty))
+            stack.extend(self._check_element(element, path, problems, faulty, values))
         if not faulty and not self._valid(root.getroottree()):
             for err in self.schema.error_log:
                 msg = " ".join(err.message.split())
@@ -606,7 +653,7 @@ class XmlSchema:
 
     def _check_element(
         self, element: etree._Element, path: str, problems: Problems,
-        faulty: list[etree._Element],
+        faulty: list[etree._Element], values: TypedValues,
     ) -> list[tuple[etree._Element, str]]:
         """Check one element (attributes, text, child names); return its children to check."""
         info = self.elements[path]
@@ -625,7 +672,8 @@ class XmlSchema:
                 ))
                 bad = True
                 continue
-            fault = self.value_fault(known.type, value)
+            typed, fault = self.convert(known.type, value)
+            values.record(element, attr, typed, fault is None)
             if fault is not None:
                 problems.add(line, _value_message(
                     f"attribute {attr}=\"{value}\" of <{tag}>", fault, known.doc))
@@ -644,7 +692,8 @@ class XmlSchema:
                              f"{info.text_doc or 'text'}")
                 bad = True
             else:
-                fault = self.value_fault(info.text_type, element.text or "")
+                typed, fault = self.convert(info.text_type, element.text or "")
+                values.record(element, None, typed, fault is None)
                 if fault is not None:
                     doc = info.text_doc or "a valid value"
                     value = " ".join((element.text or "").split())
@@ -689,49 +738,41 @@ class XmlSchema:
         ``"form"`` (not of the base type), ``"item"`` (a list item is not: ``limit`` is that
         item), ``minInclusive``..., ``enumeration``, ``pattern`` or ``minLength``; ``None``
         when it is."""
+        return self.convert(type_name, value)[1]
+
+    def convert(self, type_name: str, value: str) -> tuple[Any, tuple[str, str] | None]:
+        """``(typed value, None)`` for a ``value`` of the XSD type ``type_name``, or
+        ``(None, fault)`` (the fault as :meth:`value_fault` says it).
+
+        The typed value: a ``float`` (``xs:double``...: ``INF`` and ``NaN`` included), an
+        ``int`` (the integer types), a ``bool`` (``xs:boolean``), a ``list`` of items (list
+        types), the whitespace-collapsed text (``xs:token`` and its restrictions), else the
+        text as it is; a restriction's is its base type's.
+        """
         local = _local(type_name)
         node = self._simple.get(local)
         if node is None:
-            return _builtin_fault(local, value)
+            return _builtin_value(local, value)
         lst = node.find(f"{_XS}list")
         if lst is not None:
             item = lst.get("itemType", "xs:string")
+            items = []
             for token in value.split():
-                if self.value_fault(item, token) is not None:
-                    return ("item", token)
-            return None
+                typed, fault = self.convert(item, token)
+                if fault is not None:
+                    return None, ("item", token)
+                items.append(typed)
+            return items, None
         restriction = node.find(f"{_XS}restriction")
         if restriction is None:
-            return None
+            return value, None
         base = restriction.get("base", "xs:string")
-        fault = self.value_fault(base, value)
+        typed, fault = self.convert(base, value)
         if fault is not None:
-            return fault
+            return None, fault
         collapsed = value if _local(base) == "string" else " ".join(value.split())
-        enums = [e.get("value") for e in restriction.findall(f"{_XS}enumeration")]
-        if enums and collapsed not in enums:
-            return ("enumeration", "")
-        patterns = [e.get("value") for e in restriction.findall(f"{_XS}pattern")]
-        if patterns and not any(re.fullmatch(p, collapsed) for p in patterns):
-            return ("pattern", "")
-        for facet in ("minLength", "maxLength", "length"):
-            limit = restriction.find(f"{_XS}{facet}")
-            if limit is None:
-                continue
-            n, size = int(limit.get("value")), len(collapsed)
-            if (facet == "minLength" and size < n) or (facet == "maxLength" and size > n) \
-                    or (facet == "length" and size != n):
-                return (facet, str(n))
-        for facet in ("minInclusive", "minExclusive", "maxInclusive", "maxExclusive"):
-            limit = restriction.find(f"{_XS}{facet}")
-            if limit is None:
-                continue
-            x, bound = float(collapsed), float(limit.get("value"))
-            ok = {"minInclusive": x >= bound, "minExclusive": x > bound,
-                  "maxInclusive": x <= bound, "maxExclusive": x < bound}[facet]
-            if not ok:
-                return (facet, limit.get("value"))
-        return None
+        fault = _facet_fault(restriction, collapsed, typed)
+        return (None, fault) if fault is not None else (typed, None)
 
     def _valid(self, tree: etree._ElementTree) -> bool:
         try:
@@ -745,23 +786,52 @@ _DOUBLE = re.compile(r"[+-]?((\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?|INF)|-INF|NaN")
 _INTEGER = re.compile(r"[+-]?\d+")
 
 
-def _builtin_fault(local: str, value: str) -> tuple[str, str] | None:
-    """Why ``value`` is not of the XSD built-in type ``local`` (``None`` if it is)."""
+def _builtin_value(local: str, value: str) -> tuple[Any, tuple[str, str] | None]:
+    """``(typed value, None)`` or ``(None, fault)`` for the XSD built-in type ``local``."""
     v = value.strip()
+    form = (None, ("form", ""))
     if local in ("double", "float", "decimal"):
-        return None if _DOUBLE.fullmatch(v) else ("form", "")
+        return (float(v), None) if _DOUBLE.fullmatch(v) else form
     if local == "boolean":
-        return None if v in ("true", "false", "1", "0") else ("form", "")
+        return (v in ("true", "1"), None) if v in ("true", "false", "1", "0") else form
     if local in ("integer", "int", "long", "nonNegativeInteger", "positiveInteger"):
         if not _INTEGER.fullmatch(v):
-            return ("form", "")
+            return form
         n = int(v)
-        if local == "nonNegativeInteger" and n < 0:
-            return ("form", "")
-        if local == "positiveInteger" and n < 1:
-            return ("form", "")
-        return None
-    return None  # string, token, NMTOKEN...: any text
+        if (local == "nonNegativeInteger" and n < 0) or (local == "positiveInteger" and n < 1):
+            return form
+        return n, None
+    if local in ("token", "NMTOKEN"):
+        return " ".join(value.split()), None
+    return value, None  # string...: any text, as it is
+
+
+def _facet_fault(restriction: etree._Element, collapsed: str, typed: Any) -> tuple[str, str] | None:
+    """The first facet of an ``xs:restriction`` that a value breaks (``None``: none)."""
+    enums = [e.get("value") for e in restriction.findall(f"{_XS}enumeration")]
+    if enums and collapsed not in enums:
+        return ("enumeration", "")
+    patterns = [e.get("value") for e in restriction.findall(f"{_XS}pattern")]
+    if patterns and not any(re.fullmatch(p, collapsed) for p in patterns):
+        return ("pattern", "")
+    for facet in ("minLength", "maxLength", "length"):
+        limit = restriction.find(f"{_XS}{facet}")
+        if limit is None:
+            continue
+        n, size = int(limit.get("value")), len(collapsed)
+        if (facet == "minLength" and size < n) or (facet == "maxLength" and size > n) \
+                or (facet == "length" and size != n):
+            return (facet, str(n))
+    for facet in ("minInclusive", "minExclusive", "maxInclusive", "maxExclusive"):
+        limit = restriction.find(f"{_XS}{facet}")
+        if limit is None:
+            continue
+        x, bound = float(typed), float(limit.get("value"))
+        ok = {"minInclusive": x >= bound, "minExclusive": x > bound,
+              "maxInclusive": x <= bound, "maxExclusive": x < bound}[facet]
+        if not ok:
+            return (facet, limit.get("value"))
+    return None
 
 
 def _value_message(target: str, fault: tuple[str, str], doc: str) -> str:

@@ -59,3 +59,30 @@ def test_messages_without_libxml2_messages(monkeypatch):
 ])
 def test_value_faults(type_name, value, fault):
     assert schema().value_fault(type_name, value) == fault
+
+
+@pytest.mark.parametrize("type_name, value, typed", [
+    ("nonNegative", " 2.5 ", 2.5), ("xs:double", "INF", float("inf")), ("level", "3", 3),
+    ("xs:boolean", "1", True), ("xs:boolean", "false", False), ("name", "  l_sole ", "l_sole"),
+    ("numberList", "1 -2e-1\n 3", [1.0, -0.2, 3.0]), ("indexList", "0 7", [0, 7]),
+    ("componentList", "fx tz", ["fx", "tz"]), ("axes", "XZ", "XZ"), ("normalAxis", "-z", "-z"),
+])
+def test_validation_converts_each_value_once(type_name, value, typed):
+    assert schema().convert(type_name, value) == (typed, None)
+
+
+def test_validate_keeps_the_typed_values():
+    from ocra_utils.xml import TypedValues
+
+    doc = read_xml('<taskset><task name="c" type="com"><params kp="4" active="false" '
+                   'hierarchyLevel="-1"/><weights>1 2 3</weights></task></taskset>',
+                   root_tag="taskset")
+    values = TypedValues()
+    schema().validate(doc.root, Problems("t.xml"), values)
+    task = doc.root[0]
+    params, weights = task
+    assert values.attr(params, "kp") == 4.0 and values.attr(params, "active") is False
+    assert values.attr(params, "hierarchyLevel") is None  # refused (and reported)
+    assert values.attr(params, "weight") is None and values.text(weights) == [1.0, 2.0, 3.0]
+    with pytest.raises(LookupError, match="was not validated"):
+        values.text(params)

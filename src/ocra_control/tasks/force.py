@@ -182,7 +182,7 @@ def _read_params(r: Any) -> None:
     if ki is not None:
         r.fields["ki"] = ki
     if p.get("components") is not None:
-        comps = p.get("components").split()
+        comps = r.value(p, "components")  # a list of components (the schema's)
         if not comps:
             r.error(p, "components=\"\" selects nothing; expected some of fx fy fz tx ty tz")
         elif len(set(comps)) != len(comps):
@@ -199,7 +199,7 @@ def _read(r: Any) -> None:
         r.error(None, f"{r.what} has no <contact>; expected <contact>NAME</contact> naming a "
                 "contact task of the file")
     else:
-        r.fields["contact"] = (els[0].text or "").strip()
+        r.fields["contact"] = r.value(els[0])
     r.contact_line = els[0].sourceline if els else r.el.sourceline
     for el in r.children.get("desired", [])[:1]:
         if el.attrib:

@@ -157,7 +157,7 @@ def _read(r: Any) -> None:
         r.error(None, f"{r.what} has no <reference>; expected <reference>FRAME</reference> "
                 "naming the frame the position is measured from")
     else:
-        frame = (refs[0].text or "").strip()
+        frame = r.value(refs[0])
         if frame not in r.ctx.frames:
             r.error(refs[0], f"unknown reference '{frame}' in task '{r.name}'; expected a "
                     f"frame of robot '{r.ctx.model.name}'{r.suggest(frame, r.ctx.frames)}")

@@ -6,6 +6,8 @@
 1. syntax (lxml; OCRA files made of several top-level ``<task>`` elements are wrapped
    without shifting line numbers), see :func:`ocra_utils.xml.read_xml`;
 2. structure: the XSD ``schema.xsd`` (element and attribute names, the form of every value);
+   every value is converted there, once (:class:`~ocra_utils.xml.TypedValues`), and the
+   readers below read the typed values;
 3. meaning, per task (tasks with a schema error are skipped here): what the task type needs
    and allows, vector lengths, unit quaternions, frame and joint names on the model (with
    close matches), then across tasks: duplicate names, references of ``<priority>`` and
@@ -23,13 +25,14 @@ import warnings
 from collections.abc import Iterable
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from lxml import etree
 
 from ocra_utils import TaskSetError, close_matches
-from ocra_utils.xml import Problems, XmlSchema, expected_phrase, read_xml
+from ocra_utils.xml import Problems, TypedValues, XmlSchema, expected_phrase, read_xml
 
 from ..contacts.base import hard_contact_clashes
 from ..model import RobotModel
@@ -140,10 +143,12 @@ def _fmt(values: tuple[float, ...] | list[float]) -> str:
 class _Context:
     """What every task reader needs: the model, the problem list, the file's settings."""
 
-    def __init__(self, model: RobotModel, problems: Problems, source: str) -> None:
+    def __init__(self, model: RobotModel, problems: Problems, source: str,
+                 values: TypedValues) -> None:
         self.model = model
         self.problems = problems
         self.source = source
+        self.values = values  # what the schema converted
         self.warnings: list[tuple[str, type[Warning]]] = []
         self.frames = list(model.frame_names)
         self.joint_names = list(model.joint_names)
@@ -184,12 +189,15 @@ class TaskReader:
     """Reads one ``<task>`` element; adds problems to the context, returns a spec or None.
 
     This is the toolkit a task type's :attr:`~ocra_control.tasks.description.TaskType.read`
-    uses: ``fields`` (the spec fields read so far; ``<params>``, ``<priority>`` and the common
-    attributes are already in), ``children`` (``{tag: [elements]}``), ``ctx`` (the model,
-    frame and joint names), ``error(element, message)``, and the readers of common parts:
-    :meth:`read_segment`, :meth:`pose`, :meth:`frame_task`, :meth:`read_weights`,
-    :meth:`text_values`, :meth:`number`, :meth:`selected_joints`, :meth:`joint_vector`,
-    :meth:`posture`, :meth:`contact_common`, :meth:`flip`.
+    uses: ``fields`` (the spec fields read so far: the common ``<params>`` attributes and
+    ``<priority>`` are already in; the type adds its record's fields, see
+    :attr:`~ocra_control.tasks.description.TaskType.record`), ``children``
+    (``{tag: [elements]}``), ``ctx`` (the model, frame and joint names),
+    ``error(element, message)``, and the readers of common parts: :meth:`read_segment`,
+    :meth:`read_axes`, :meth:`pose`, :meth:`frame_task`, :meth:`read_weights`,
+    :meth:`selected_joints`, :meth:`joint_vector`, :meth:`posture`, :meth:`contact_common`,
+    :meth:`flip`. Values come converted by the schema's validation (:meth:`value`,
+    :meth:`number`, :meth:`flag`, :meth:`text_values`): nothing is parsed twice.
     """
 
     def __init__(self, ctx: _Context, element: etree._Element, desc: TaskType) -> None:
@@ -201,7 +209,7 @@ class TaskReader:
         self.ok = True
         self.degrees = ctx.file_degrees
         if element.get("angles") is not None:
-            self.degrees = element.get("angles") == "degrees"
+            self.degrees = ctx.values.attr(element, "angles") == "degrees"
         self.children: dict[str, list[etree._Element]] = {}
         for child in element:
             if isinstance(child.tag, str):
@@ -222,38 +230,32 @@ class TaskReader:
         return f"{self.type} task '{self.name}'"
 
     # ------------------------------------------------------------------ values
+    def value(self, element: etree._Element, attr: str | None = None) -> Any:
+        """The value of an attribute (or, ``attr=None``, of the text) as the schema
+        converted it (``float``, ``int``, ``bool``, ``list``, collapsed name...); ``None`` if
+        absent."""
+        values = self.ctx.values
+        return values.text(element) if attr is None else values.attr(element, attr)
+
     def number(self, element: etree._Element, attr: str) -> float | None:
-        """A finite float attribute (the schema checked its form), or None if absent."""
-        raw = element.get(attr)
-        if raw is None:
+        """A finite number attribute, or None if absent (or not finite: reported)."""
+        value = self.value(element, attr)
+        if value is None:
             return None
-        try:
-            value = float(raw)
-        except ValueError:
-            self.error(element, f"attribute {attr}=\"{raw}\" of <{element.tag}> is not a "
-                       "number; expected a number")
-            return None
-        if not math.isfinite(value):
-            self.error(element, f"attribute {attr}=\"{raw}\" of <{element.tag}> is not "
-                       "finite; expected a finite number")
+        if not math.isfinite(value):  # the XSD's doubles include INF and NaN
+            self.error(element, f"attribute {attr}=\"{element.get(attr)}\" of <{element.tag}> "
+                       "is not finite; expected a finite number")
             return None
         return value
 
     def flag(self, element: etree._Element, attr: str) -> bool | None:
-        raw = element.get(attr)
-        if raw is None:
-            return None
-        return raw.strip() in ("true", "1")
+        """A boolean attribute, or None if absent."""
+        return self.value(element, attr)
 
     def text_values(self, element: etree._Element) -> list[float] | None:
-        """The numbers of an element's text (finite), or None after reporting a problem."""
-        text = (element.text or "").split()
-        try:
-            values = [float(t) for t in text]
-        except ValueError:
-            self.error(element, f"the text of <{element.tag}> is not a list of numbers; "
-                       "expected numbers separated by spaces")
-            return None
+        """The numbers of an element's text (a number list of the schema), finite, or None
+        after reporting a problem."""
+        values = list(self.value(element))
         if not all(math.isfinite(v) for v in values):
             self.error(element, f"the text of <{element.tag}> has a non-finite value; "
                        "expected finite numbers")
@@ -390,11 +392,7 @@ class TaskReader:
             if value is not None:
                 f[attr] = value
         if p.get("hierarchyLevel") is not None:
-            try:
-                f["level"] = int(p.get("hierarchyLevel"))
-            except ValueError:
-                self.error(p, "attribute hierarchyLevel of <params> is not an integer; "
-                           "expected an integer >= 0")
+            f["level"] = self.value(p, "hierarchyLevel")
         if p.get("active") is not None:
             f["active"] = self.flag(p, "active")
 
@@ -404,7 +402,7 @@ class TaskReader:
         p = self.params
         if p is None or p.get("axes") is None:
             return "xyz"
-        axes = p.get("axes").strip().lower()
+        axes = self.value(p, "axes").lower()
         if axes == "none":
             self.error(p, f"axes=\"{p.get('axes')}\" selects no axis; expected a "
                        "combination of x, y and z (leave the task out to control nothing)")
@@ -419,7 +417,7 @@ class TaskReader:
     def read_priorities(self) -> None:
         out: dict[str, float] = {}
         for el in self.children.get("priority", []):
-            other = el.get("over", "")
+            other = self.value(el, "over")
             value = self.number(el, "value")
             if value is None:
                 continue
@@ -443,7 +441,7 @@ class TaskReader:
                        "naming a frame of the robot")
             return
         seg = segs[0]
-        frame = (seg.text or "").strip()
+        frame = self.value(seg)
         if frame not in self.ctx.frames:
             hint = _suggest(frame, self.ctx.frames)
             renamed = _OCRA_FRAMES.get(frame)
@@ -501,15 +499,15 @@ class TaskReader:
             for j in joints:
                 if not isinstance(j.tag, str):
                     continue
-                name, index = j.get("name"), j.get("index")
+                name, index = self.value(j, "name"), self.value(j, "index")
                 if (name is None) == (index is None):
                     self.error(j, f"<joint> in task '{self.name}' needs exactly one of name "
                                "or index; expected <joint name=\"...\"/> or <joint index=\"3\"/>")
                     out.append((j, None))
                 elif name is not None:
-                    out.append((j, self.joint_by_name(j, name.strip())))
+                    out.append((j, self.joint_by_name(j, name)))
                 else:
-                    out.append((j, self.joint_by_index(j, int(index))))
+                    out.append((j, self.joint_by_index(j, index)))
         return out
 
     def selected_joints(self, required: bool) -> tuple[list[str], list] | None:
@@ -518,8 +516,8 @@ class TaskReader:
         names: list[str] = []
         lines: dict[str, int] = {}
         for el in self.children.get("jointIndexes", [])[:1]:
-            for token in (el.text or "").split():
-                name = self.joint_by_index(el, int(token))
+            for index in self.value(el):
+                name = self.joint_by_index(el, index)
                 if name is not None:
                     if name in lines:
                         self.error(el, f"joint '{name}' is selected twice in task "
@@ -676,7 +674,7 @@ class TaskReader:
             self.ctx.explicit_hard.add(self.name)
         if p.get("noMotion") is not None:
             f["no_motion"] = self.flag(p, "noMotion")
-        return p.get("normal", default_normal)
+        return self.value(p, "normal") or default_normal
 
     def suggest(self, name: str, candidates: list[str] | tuple[str, ...]) -> str:
         """`` (did you mean 'x'?)`` with the close matches of ``name``, or ``""``."""
@@ -698,12 +696,8 @@ def _flip(q_wxyz: tuple) -> tuple:
 def _read_limits(ctx: _Context, el: etree._Element) -> LimitsSpec | None:
     ok = True
     degrees = ctx.file_degrees
-
-    def flag(attr: str) -> bool | None:
-        raw = el.get(attr)
-        return None if raw is None else raw.strip() in ("true", "1")
-
-    horizon = float(el.get("horizon")) if el.get("horizon") is not None else None
+    typed = ctx.values
+    horizon = typed.attr(el, "horizon")
     if horizon is not None and not math.isfinite(horizon):
         ctx.error(el, "horizon of <limits> is not finite; expected a number > 0 [s]")
         ok = False
@@ -713,7 +707,7 @@ def _read_limits(ctx: _Context, el: etree._Element) -> LimitsSpec | None:
     for j in el:
         if not isinstance(j.tag, str):
             continue
-        name = (j.get("name") or "").strip()
+        name = typed.attr(j, "name") or ""
         if name not in ctx.joint_names:
             ctx.error(j, f"unknown joint '{name}' in <limits>; expected a joint of robot "
                       f"'{model.name}'{_suggest(name, ctx.joint_names)}")
@@ -728,14 +722,13 @@ def _read_limits(ctx: _Context, el: etree._Element) -> LimitsSpec | None:
         i = ctx.joint_names.index(name)
         values = {}
         for attr in ("qmin", "qmax", "vmax", "taumax"):
-            raw = j.get(attr)
-            if raw is None:
+            v = typed.attr(j, attr)
+            if v is None:
                 values[attr] = None
                 continue
-            v = float(raw)
             if not math.isfinite(v):
-                ctx.error(j, f"attribute {attr}=\"{raw}\" of <joint> is not finite; expected a "
-                          "finite number")
+                ctx.error(j, f"attribute {attr}=\"{j.get(attr)}\" of <joint> is not finite; "
+                          "expected a finite number")
                 ok = False
                 values[attr] = None
                 continue
@@ -751,8 +744,8 @@ def _read_limits(ctx: _Context, el: etree._Element) -> LimitsSpec | None:
         joints.append(spec)
     if not ok:
         return None
-    return LimitsSpec(flag("torque"), flag("position"), flag("velocity"), horizon,
-                      tuple(joints), line=el.sourceline)
+    return LimitsSpec(typed.attr(el, "torque"), typed.attr(el, "position"),
+                      typed.attr(el, "velocity"), horizon, tuple(joints), line=el.sourceline)
 
 
 # ====================================================================== the file
@@ -787,11 +780,12 @@ def load_taskset(source: str | bytes | Path, model: RobotModel) -> TaskSet:
         raise TaskSetError(f"load_taskset: expected a RobotModel, got {type(model).__name__}")
     doc = read_xml(source, root_tag="taskset", item_tag="task", accept_roots=("tasks",))
     problems = Problems(doc.source)
-    faulty = schema().validate(doc.root, problems)
+    values = TypedValues()
+    faulty = schema().validate(doc.root, problems, values)
     skipped = {_task_of(e) for e in faulty} - {None}
-    ctx = _Context(model, problems, doc.source)
+    ctx = _Context(model, problems, doc.source, values)
     root = doc.root
-    ctx.file_degrees = root.get("angles") == "degrees"
+    ctx.file_degrees = values.attr(root, "angles") == "degrees"
 
     specs: list[TaskSpec] = []
     readers: dict[str, TaskReader] = {}
