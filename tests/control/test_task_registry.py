@@ -313,6 +313,7 @@ def test_the_protocol_reads_forms_from_the_registry(height_type):
     info = task_type_info()
     assert info["relposition"]["desired"]["fields"][0]["unit"] == "m"
     assert info["force"]["form"] == "wrench" and "reference" in info["relposition"]["elements"]
+    assert info["relposition"]["fields"] == ["frame", "offset", "reference", "desired_position"]
 
 
 # ====================================================================== spec records

@@ -391,10 +391,11 @@ class TaskType:
 
     def describe(self) -> dict[str, Any]:
         """Plain data for the wire and documentation: name, aliases, kind, params, elements,
-        desired-state form, defaults."""
+        the spec fields of its record, desired-state form, defaults."""
         return {
             "type": self.name, "aliases": list(self.aliases), "kind": self.kind,
             "params": sorted(self.all_params), "elements": sorted(self.all_elements),
+            "fields": [f.name for f in dataclasses.fields(self.record)],
             "desired": self.desired.as_dict(), "default_kp": self.default_kp,
             "default_weight": self.default_weight, "doc": self.doc,
         }
