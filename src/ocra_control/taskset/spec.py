@@ -1,7 +1,9 @@
 """Task specifications: plain data between an XML task set and the task objects.
 
 A :class:`TaskSpec` says everything needed to build one task (see :mod:`.builder`) and to
-write it back (see :mod:`.dump`), with every default already applied:
+write it back (see :mod:`.dump`): what every task has, and the record of fields its type
+declares next to its class (:attr:`~ocra_control.tasks.description.TaskType.record`),
+with every default already applied:
 
 * ``kp``: 10 [1/s^2] for motion tasks (as the Python task classes), 0 for contacts (the
   no-motion servo) and force tasks;
