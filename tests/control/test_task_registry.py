@@ -338,6 +338,11 @@ def test_a_spec_holds_its_types_record():
     with pytest.raises(InvalidValueError, match="takes no keyword 'mu'"):
         TaskSpec("c", "com", mu=0.3)
     assert TaskSpec("t", "torque").own_fields() == {"joints": None, "desired_torque": None}
+    with pytest.raises(InvalidValueError, match="a torque task has no kp"):
+        TaskSpec("t", "torque", kp=5.0)
+    with pytest.raises(InvalidValueError, match="a force task has no kd"):
+        TaskSpec("f", "force", kp=4.0, kd=1.0)
+    assert TaskSpec("f", "force", kp=4.0, kd=0.0).kd == 0.0
     base = d.task_type("com")
     for record, words in (
         (make_dataclass("R", [("height", float)]), "has no default"),

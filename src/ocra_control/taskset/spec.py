@@ -76,7 +76,8 @@ class TaskSpec:
             ``kd`` [1/s] (default ``2 sqrt(kp)``; contacts servo their no-motion rows).
             Force tasks: ``kp`` [-] is the proportional gain of their PI wrench servo (the
             integral gain ``ki`` is a field of their record), ``kd`` is 0. Torque tasks have
-            no servo: both are 0, and neither is read nor written. They live here rather
+            no servo: both are 0 (a gain the type's ``<params>`` does not take is refused
+            unless 0), and neither is read nor written. They live here rather
             than in the records because every tool shows, sets and compares them alike
             (``ocra-taskset``'s table, the server's gains, :attr:`kd_is_critical`).
         weight: scalar weight (>= 0).
@@ -126,6 +127,10 @@ class TaskSpec:
                                     f"{desc.record.__name__} (the {desc.name} type's record)")
         elif fields:
             record = dataclasses.replace(record, **fields)
+        for gain, given in (("kp", kp), ("kd", kd)):
+            if given and gain not in desc.all_params:  # e.g. a torque task's kp, a force kd
+                raise InvalidValueError(f"task spec {name!r}: a {desc.name} task has no "
+                                        f"{gain} (got {given!r}); expected 0, or none")
         kp = desc.default_kp if kp is None else kp
         values = {
             "name": name, "type": desc.name, "kp": kp,
