@@ -6,12 +6,14 @@ Threads and who touches what:
   and the robot. Each cycle it applies the newest reference of every streamed task, reads
   the robot, computes, steps, records and hands a publication snapshot over. Between
   cycles (while it waits for the next deadline) it executes waiting requests. Nothing else
-  ever mutates the controller, so a change never lands mid-cycle and a desired state is
+  ever mutates the controller, and never during a computation, so a desired state is
   applied whole or not at all. At the end of each cycle (and after requests changed
-  something) it builds a :class:`_View`, immutable: at two points inside the next cycle
-  it answers the cheap reads (``ping``, ``status``, a watched task's ``get_state``...) from
-  it, so that a read does not wait for the cycle to end; any other request taken there
-  waits for the gap (docs/protocol.md says what a read reflects).
+  something) it builds a :class:`_View`, immutable. At two points inside the next cycle
+  (before and after the computation) it answers the cheap reads (``ping``, ``status``, a
+  watched task's ``get_state``...) from it and executes a task's settings changes
+  (``set_weight``, ``set_desired``...: :data:`CYCLE_MUTATIONS`), so that neither waits
+  for the cycle to end; any other request taken there waits for the gap
+  (docs/protocol.md says what a read reflects).
 * requests and reference frames run no Python on zenoh's threads: both wait in zenoh's
   own ring buffers. The control thread takes requests from theirs while it waits for the
   next deadline (parse, execute, reply: one thread, no hand-over), and drains the
@@ -107,7 +109,14 @@ VIEW_OPS = {"server": frozenset({"ping", "help", "hello", "status"}),
 #: tasks read in the last WATCH_CYCLES cycles): these reads need not wait for the gap
 VIEW_PARAMS = ("get_stiffness", "get_damping", "get_weight", "get_level", "is_active")
 WATCH_CYCLES = 2000
-MID_CYCLE_BUDGET = 0.4  # no read is answered mid-cycle once this share of the period is used
+#: per-task mutations also executed at the two points inside a cycle (after the model
+#: update, before the computation; after the computation, before the step): each sets one
+#: task's settings or stream whole, in microseconds, at a point where no computation is
+#: under way, so the next computation sees all of it or none (docs/protocol.md)
+CYCLE_MUTATIONS = frozenset({"set_stiffness", "set_damping", "set_weight", "set_level",
+                             "set_priority", "activate", "deactivate", "set_desired",
+                             "stream_open", "stream_close"})
+MID_CYCLE_BUDGET = 0.6  # no request is taken mid-cycle once this share of the period is used
 MID_CYCLE_READS = 2  # at most this many requests taken at each of the two points in a cycle
 REQUEST_MARGIN = 1.5e-4  # [s] no new request is started this close to a deadline
 STATS_EVERY = 50  # cycles between two computations of status's cycle-time percentiles
@@ -278,6 +287,7 @@ class ControllerServer:
         self._watched: dict[str, int] = {}  # task -> last cycle a read asked for its state
         self._view: _View | None = None
         self._view_stale = True
+        self._in_force = 1  # the first cycle whose computation sees a change made now
         self._latest: dict[str, tuple[wire.Reference, int]] = {}
         self._ref_errors: dict[str, str] = {}
         self._gone_clients: list[str] = []
@@ -429,9 +439,11 @@ class ControllerServer:
             self._watched[task] = self.stats.cycles  # the views hold its parameters too
         self._reply(query, self._answer(task, op, args, rid))
 
-    def _serve_reads(self, t0: float) -> None:
-        """Answer the reads that came during this cycle from the last view (control thread,
-        at two points inside a cycle); any other request waits for the gap, and so does
+    def _serve_in_cycle(self, t0: float) -> None:
+        """Serve the requests that came during this cycle (control thread, at two points
+        inside a cycle, between the computation's phases): a task's settings change
+        (:data:`CYCLE_MUTATIONS`) is executed, a read is answered from the last view while
+        no change made it stale; any other request waits for the gap, and so does
         everything after it (a client's requests stay in order)."""
         view = self._view
         if view is None:
@@ -443,11 +455,16 @@ class ControllerServer:
             if query is None:
                 return
             req = self._parse(query)
-            if self._deferred or isinstance(req, bytes) or not self._viewable(view, *req[:2]):
+            if self._deferred or isinstance(req, bytes):
                 self._deferred.append((query, req))  # errors too: the gap pays for them
                 continue
             task, op, args, rid = req
-            self._reply(query, self._answer(task, op, args, rid, view))
+            if task is not None and op in CYCLE_MUTATIONS:
+                self._execute(query, req)  # marks the view stale
+            elif not self._view_stale and self._viewable(view, task, op):
+                self._reply(query, self._answer(task, op, args, rid, view))
+            else:
+                self._deferred.append((query, req))
 
     def _view_read(self, view: _View, task: str | None, op: str, args: dict) -> Any:
         if task is None:  # status from the view; ping, help, hello read no run state
@@ -666,12 +683,14 @@ class ControllerServer:
             self._ramps.advance(self.period)
         q, v = self.robot.state()
         self.model.update(q, v)
-        self._serve_reads(t0)
+        self._in_force = k  # what a change made now is in force from
+        self._serve_in_cycle(t0)
+        self._in_force = k + 1
         try:
             result = self.controller.compute()
         except Exception as exc:  # a bug below: keep the robot safe and the server up
             result = self._safe_result(exc)
-        self._serve_reads(t0)
+        self._serve_in_cycle(t0)
         tau = result.tau
         if not (result.ok and np.all(np.isfinite(tau))):
             st.fallbacks += 1
@@ -1133,7 +1152,7 @@ class ControllerServer:
         task = self._task(name)
         pos, vel, acc = parse_desired(task, args)
         apply_desired(task, pos, vel, acc)
-        return {"applied_at_cycle": self.stats.cycles + 1}
+        return {"applied_at_cycle": self._in_force}
 
     def _stream_open(self, name: str, args: dict) -> dict[str, Any]:
         self._task(name)

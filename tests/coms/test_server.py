@@ -307,3 +307,33 @@ def test_parameter_reads_see_every_change_replied_before_them(served):
         hand.set_weight(w0)
         hand.set_stiffness(kp0)
     assert "get_weight" in srv._view.params["r_hand"]
+
+
+def test_a_settings_change_is_in_force_from_the_cycle_its_reply_names(served):
+    # task settings changes are also executed inside a cycle, before or after the
+    # computation: applied_at_cycle must name the first computation that sees each one
+    srv, client, _ = served
+    hand = client.task("r_hand")
+    task = srv.controller.tasks["r_hand"]
+    p0 = np.asarray(hand.get_state()["desired"])
+    seen: dict[int, np.ndarray] = {}
+    compute = srv.controller.compute
+
+    def watched_compute(*a, **k):
+        seen[srv.stats.cycles] = np.array(task.desired_position, copy=True)
+        return compute(*a, **k)
+
+    srv.controller.compute = watched_compute
+    replies = []
+    try:
+        for i in range(150):
+            target = p0 + np.array([0.0, 1e-5 * (i + 1), 0.0])
+            replies.append((hand.set_desired(target.tolist())["applied_at_cycle"], target))
+    finally:
+        del srv.controller.compute
+        hand.set_desired(p0.tolist())
+    for i, (c, target) in enumerate(replies):
+        assert wait_until(lambda c=c: c in seen, 5.0)
+        later = [t for _, t in replies[i:]]
+        assert any(np.allclose(seen[c], t, rtol=0, atol=1e-12) for t in later)
+        assert not np.allclose(seen.get(c - 1, p0), target, rtol=0, atol=1e-12)
