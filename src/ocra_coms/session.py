@@ -21,6 +21,15 @@ from ocra_utils import InvalidValueError
 __all__ = ["DEFAULT_ENDPOINT", "client_config", "open_session", "server_config"]
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+#: batches zenoh may queue per link for the priority of requests and replies
+#: (``interactive_high``; zenoh's default 2, its largest 16). Requests and replies travel
+#: with congestion control DROP (docs/protocol.md): a message that finds its queue full
+#: for 1 ms is dropped. Each reply is two messages (the reply and its end), and when zenoh's
+#: sending thread does not get a core for a millisecond (a busy 2-core machine), two slots
+#: fill and a reply or its end was lost: measured, 2 fuzz runs of 12 000 requests out of 2
+#: lost one on a loaded machine, none with 16 slots. A full queue of 16 means a link that
+#: does not drain: dropping then is right.
+REQUEST_QUEUE = 16
 
 
 def _endpoints(value: str | Sequence[str] | None) -> list[str] | None:
@@ -56,6 +65,9 @@ def _config(mode: str, key: str, endpoints: str | Sequence[str] | None,
         eps = eps or [DEFAULT_ENDPOINT]
     if eps is not None:
         conf.insert_json5(f"{key}/endpoints", json.dumps(eps))
+    queue = "transport/link/tx/queue/size/interactive_high"
+    if json.loads(conf.get_json(queue)) < REQUEST_QUEUE:  # a file's larger value stays
+        conf.insert_json5(queue, str(REQUEST_QUEUE))
     return conf
 
 

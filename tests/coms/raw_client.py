@@ -22,6 +22,7 @@ conf = zenoh.Config()
 conf.insert_json5("mode", '"client"')
 conf.insert_json5("connect/endpoints", json.dumps([ep]))
 conf.insert_json5("scouting/multicast/enabled", "false")
+conf.insert_json5("transport/link/tx/queue/size/interactive_high", "16")  # no lost reply
 for _attempt in range(150):  # a client session fails to open until the server listens
     try:
         session = zenoh.open(conf)
