@@ -22,13 +22,13 @@ __all__ = ["DEFAULT_ENDPOINT", "client_config", "open_session", "server_config"]
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 #: batches zenoh may queue per link for the priority of requests and replies
-#: (``interactive_high``; zenoh's default 2, its largest 16). Requests and replies travel
-#: with congestion control DROP (docs/protocol.md): a message that finds its queue full
-#: for 1 ms is dropped. Each reply is two messages (the reply and its end), and when zenoh's
-#: sending thread does not get a core for a millisecond (a busy 2-core machine), two slots
-#: fill and a reply or its end was lost: measured, 2 fuzz runs of 12 000 requests out of 2
-#: lost one on a loaded machine, none with 16 slots. A full queue of 16 means a link that
-#: does not drain: dropping then is right.
+#: (``interactive_high``; zenoh's default is 2). Requests and replies travel with
+#: congestion control DROP (docs/protocol.md): a message that finds its queue full for
+#: 1 ms is dropped. Each reply is two messages (the reply and its end); when zenoh's sending
+#: thread did not get a core for a millisecond (a busy 2-core machine), two slots filled and
+#: a reply was lost: measured, each of 4 fuzz runs of 12 000 requests lost one on a loaded
+#: machine, none of 3 with 16 slots (tests/coms/test_lost_replies.py). A full queue of 16
+#: means a link that does not drain: dropping then is right.
 REQUEST_QUEUE = 16
 
 
