@@ -12,8 +12,9 @@ Threads and who touches what:
   (before and after the computation) it answers the cheap reads (``ping``, ``status``, a
   watched task's ``get_state``...) from it and executes a task's settings changes
   (``set_weight``, ``set_desired``...: :data:`CYCLE_MUTATIONS`), so that neither waits
-  for the cycle to end; any other request taken there waits for the gap
-  (docs/protocol.md says what a read reflects).
+  for the cycle to end; between the computation's phases (the controller's
+  ``between_phases`` hook) it answers those reads too. Any other request taken there
+  waits for the gap (docs/protocol.md says what a read reflects).
 * requests and reference frames run no Python on zenoh's threads: both wait in zenoh's
   own ring buffers. The control thread takes requests from theirs while it waits for the
   next deadline (parse, execute, reply: one thread, no hand-over), and drains the
@@ -288,6 +289,8 @@ class ControllerServer:
         self._view: _View | None = None
         self._view_stale = True
         self._in_force = 1  # the first cycle whose computation sees a change made now
+        self._cycle_start = 0.0  # perf_counter() at the start of the cycle under way
+        self._user_hook: Callable[[], None] | None = None  # the controller's own
         self._latest: dict[str, tuple[wire.Reference, int]] = {}
         self._ref_errors: dict[str, str] = {}
         self._gone_clients: list[str] = []
@@ -439,32 +442,55 @@ class ControllerServer:
             self._watched[task] = self.stats.cycles  # the views hold its parameters too
         self._reply(query, self._answer(task, op, args, rid))
 
-    def _serve_in_cycle(self, t0: float) -> None:
-        """Serve the requests that came during this cycle (control thread, at two points
-        inside a cycle, between the computation's phases): a task's settings change
-        (:data:`CYCLE_MUTATIONS`) is executed, a read is answered from the last view while
-        no change made it stale; any other request waits for the gap, and so does
-        everything after it (a client's requests stay in order)."""
+    def _serve_in_cycle(self, t0: float, changes: bool = True) -> None:
+        """Serve the requests that came during this cycle (control thread, at the points
+        inside a cycle): a task's settings change (:data:`CYCLE_MUTATIONS`) is executed if
+        ``changes`` (between the cycle's steps, not between the computation's phases), a
+        read is answered from the last view while no change made it stale; any other
+        request waits for the gap, and so does everything after it (a client's requests
+        stay in order)."""
         view = self._view
         if view is None:
             return
+        deferred = self._deferred
         for _ in range(MID_CYCLE_READS):
             if time.perf_counter() - t0 > MID_CYCLE_BUDGET * self.period:
                 return
+            if deferred:  # the oldest first: one that must wait holds the others back
+                query, req = deferred[0]
+                if not self._serve_now(query, req, view, changes):
+                    return
+                deferred.popleft()
+                continue
             query = self._take_query()
             if query is None:
                 return
             req = self._parse(query)
-            if self._deferred or isinstance(req, bytes):
-                self._deferred.append((query, req))  # errors too: the gap pays for them
-                continue
-            task, op, args, rid = req
-            if task is not None and op in CYCLE_MUTATIONS:
-                self._execute(query, req)  # marks the view stale
-            elif not self._view_stale and self._viewable(view, task, op):
-                self._reply(query, self._answer(task, op, args, rid, view))
-            else:
-                self._deferred.append((query, req))
+            if not self._serve_now(query, req, view, changes):
+                deferred.append((query, req))
+
+    def _serve_now(self, query: zenoh.Query, req: tuple[str | None, str, dict, Any] | bytes,
+                   view: _View, changes: bool) -> bool:
+        """Serve a request taken inside a cycle if it may be served there (True), or leave
+        it to a later point (False; a malformed one is answered in the gap)."""
+        if isinstance(req, bytes):
+            return False
+        task, op, args, rid = req
+        if changes and task is not None and op in CYCLE_MUTATIONS:
+            self._execute(query, req)  # marks the view stale
+            return True
+        if not self._view_stale and self._viewable(view, task, op):
+            self._reply(query, self._answer(task, op, args, rid, view))
+            return True
+        return False
+
+    def _serve_between_phases(self) -> None:
+        """The controller's :attr:`~ocra_control.WholeBodyController.between_phases` while
+        the loop runs: reads only (nothing may change while the controller computes), then
+        the hook the controller had before, if any."""
+        self._serve_in_cycle(self._cycle_start, changes=False)
+        if self._user_hook is not None:
+            self._user_hook()
 
     def _view_read(self, view: _View, task: str | None, op: str, args: dict) -> Any:
         if task is None:  # status from the view; ping, help, hello read no run state
@@ -634,6 +660,15 @@ class ControllerServer:
                 self.event("stopped", reason=self._stop_requested_by or "stop")
 
     def _run_loop(self) -> None:
+        ctrl = self.controller
+        self._user_hook = ctrl.between_phases
+        ctrl.between_phases = self._serve_between_phases
+        try:
+            self._run_cycles()
+        finally:
+            ctrl.between_phases = self._user_hook
+
+    def _run_cycles(self) -> None:
         q, v = self.robot.state()
         self.model.update(q, v)
         deadline = time.perf_counter()
@@ -673,6 +708,7 @@ class ControllerServer:
     def _cycle(self, t0: float) -> None:
         if self._view_stale:  # requests changed things after the last cycle
             self._publish_view()
+        self._cycle_start = t0
         st = self.stats
         st.cycles += 1
         k = st.cycles

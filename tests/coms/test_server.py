@@ -337,3 +337,29 @@ def test_a_settings_change_is_in_force_from_the_cycle_its_reply_names(served):
         later = [t for _, t in replies[i:]]
         assert any(np.allclose(seen[c], t, rtol=0, atol=1e-12) for t in later)
         assert not np.allclose(seen.get(c - 1, p0), target, rtol=0, atol=1e-12)
+
+
+def test_reads_are_answered_between_the_computation_phases():
+    # while the loop runs, the controller's between_phases hook is the server's (it
+    # answers reads from the view while the controller computes) and calls the one the
+    # controller had; after the loop it is the controller's own again
+    ep = endpoint()
+    srv = integrated_server(ep)
+    calls = []
+    srv.controller.between_phases = lambda: calls.append(1)
+    srv.start()
+    try:
+        assert wait_until(lambda: srv.stats.cycles > 20, 30.0)
+        assert srv.controller.between_phases == srv._serve_between_phases
+        with ControllerClient(connect=ep, timeout=10.0, request_timeout=10.0) as client:
+            hand = client.task("r_hand")
+            for _ in range(30):
+                assert client.status()["state"] == "running"
+                assert len(hand.get_state()["current"]) == 3
+        assert len(calls) >= 2 * 20
+    finally:
+        srv.close()
+    assert srv.controller.between_phases is not srv._serve_between_phases
+    n = len(calls)
+    srv.controller.between_phases()
+    assert len(calls) == n + 1

@@ -34,11 +34,12 @@ the load between contact points.
 from __future__ import annotations
 
 import abc
+import contextlib
 import math
 import time
 import warnings
 import weakref
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 import numpy as np
@@ -200,6 +201,12 @@ class WholeBodyController(abc.ABC):
         self.hard_tolerance = hard_tolerance
         self.cycle_budget = cycle_budget
         self._deadline: float | None = None
+        #: called with no argument on the calling thread between the phases of
+        #: :meth:`compute` (after the task updates, after the assembly), or ``None``. It must
+        #: leave the controller, its tasks and the model alone: a server answers reads
+        #: there while the cycle computes (``ocra_coms.ControllerServer``). What it raises
+        #: is dropped: the cycle goes on.
+        self.between_phases: Callable[[], None] | None = None
         self._solver_options = dict(solver_options or {})
         if screen_inequalities is not None:
             warnings.warn("screen_inequalities= is deprecated: use working_set=",
@@ -381,6 +388,13 @@ class WholeBodyController(abc.ABC):
 
     def _solvers_changed(self) -> None:  # noqa: B027 - an optional hook
         """Hook for subclasses that hold several solver instances."""
+
+    def _between_phases(self) -> None:
+        """Run :attr:`between_phases` (subclasses call it between assembly and solve)."""
+        hook = self.between_phases
+        if hook is not None:
+            with contextlib.suppress(Exception):  # the caller's hook never stops a cycle
+                hook()
 
     def _before_cycle(self) -> None:  # noqa: B027 - an optional hook
         """Hook run at the start of every :meth:`compute` (transitions advance here)."""
@@ -745,6 +759,7 @@ class WholeBodyController(abc.ABC):
                 t.update()
             self.maps.update(model, self._Jc)
             t_tasks = time.perf_counter()
+            self._between_phases()
             x, info = self._solve()
             x = self._accepted(x, info, t_start, notes)
         except Exception as exc:  # nothing inside a cycle may stop the control loop

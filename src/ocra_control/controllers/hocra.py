@@ -279,6 +279,7 @@ class CascadeController(TransitionsMixin, WholeBodyController):
         t0 = time.perf_counter()
         problem = self._assemble()
         self.problem = problem
+        self._between_phases()
         t1 = time.perf_counter()
         x, info = self._cascade(problem, self._strategy_for_slot)
         info["assembly"] = t1 - t0

@@ -45,6 +45,7 @@ class WocraController(WholeBodyController):
         self.assemble_constraints(asm)
         self.assemble_costs(asm, self._stacks)
         problem = asm.problem()
+        self._between_phases()
         t1 = time.perf_counter()
         deadline = self._deadline
         sol = (self.solver.solve(problem) if deadline is None  # a solver of the old signature
