@@ -329,11 +329,13 @@ def test_a_settings_change_is_in_force_from_the_cycle_its_reply_names(served):
         for i in range(150):
             target = p0 + np.array([0.0, 1e-5 * (i + 1), 0.0])
             replies.append((hand.set_desired(target.tolist())["applied_at_cycle"], target))
+        last = max(c for c, _ in replies)
+        assert wait_until(lambda: last in seen, 5.0)  # the computation that sees the last
     finally:
         del srv.controller.compute
         hand.set_desired(p0.tolist())
     for i, (c, target) in enumerate(replies):
-        assert wait_until(lambda c=c: c in seen, 5.0)
+        assert c in seen
         later = [t for _, t in replies[i:]]
         assert any(np.allclose(seen[c], t, rtol=0, atol=1e-12) for t in later)
         assert not np.allclose(seen.get(c - 1, p0), target, rtol=0, atol=1e-12)
