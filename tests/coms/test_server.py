@@ -361,7 +361,7 @@ def test_reads_are_answered_between_the_computation_phases():
         assert len(calls) >= 2 * 20
     finally:
         srv.close()
-    assert srv.controller.between_phases is not srv._serve_between_phases
+    assert srv.controller.between_phases != srv._serve_between_phases
     n = len(calls)
     srv.controller.between_phases()
     assert len(calls) == n + 1
