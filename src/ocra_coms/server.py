@@ -8,9 +8,10 @@ Threads and who touches what:
   cycles (while it waits for the next deadline) it executes waiting requests. Nothing else
   ever mutates the controller, and never during a computation, so a desired state is
   applied whole or not at all. At the end of each cycle (and after requests changed
-  something) it builds a :class:`_View`, immutable. At two points inside the next cycle
-  (before and after the computation) it answers the cheap reads (``ping``, ``status``, a
-  watched task's ``get_state``...) from it and executes a task's settings changes
+  something) it builds a :class:`_View`, immutable. At three points inside the next cycle
+  (before and after the computation, after the step) it answers the cheap reads
+  (``ping``, ``status``, a watched task's ``get_state``...) from it and executes a task's
+  settings changes
   (``set_weight``, ``set_desired``...: :data:`CYCLE_MUTATIONS`), so that neither waits
   for the cycle to end; between the computation's phases (the controller's
   ``between_phases`` hook) it answers those reads too. Any other request taken there
@@ -110,15 +111,15 @@ VIEW_OPS = {"server": frozenset({"ping", "help", "hello", "status"}),
 #: tasks read in the last WATCH_CYCLES cycles): these reads need not wait for the gap
 VIEW_PARAMS = ("get_stiffness", "get_damping", "get_weight", "get_level", "is_active")
 WATCH_CYCLES = 2000
-#: per-task mutations also executed at the two points inside a cycle (after the model
-#: update, before the computation; after the computation, before the step): each sets one
+#: per-task mutations also executed at the three points inside a cycle (after the model
+#: update, before the computation; after the computation; after the step): each sets one
 #: task's settings or stream whole, in microseconds, at a point where no computation is
 #: under way, so the next computation sees all of it or none (docs/protocol.md)
 CYCLE_MUTATIONS = frozenset({"set_stiffness", "set_damping", "set_weight", "set_level",
                              "set_priority", "activate", "deactivate", "set_desired",
                              "stream_open", "stream_close"})
 MID_CYCLE_BUDGET = 0.6  # no request is taken mid-cycle once this share of the period is used
-MID_CYCLE_READS = 2  # at most this many requests taken at each of the two points in a cycle
+MID_CYCLE_READS = 2  # at most this many requests taken at each point inside a cycle
 REQUEST_MARGIN = 1.5e-4  # [s] no new request is started this close to a deadline
 STATS_EVERY = 50  # cycles between two computations of status's cycle-time percentiles
 HIST_BINS = 100_000  # cycle-time histogram: 1 us bins up to 0.1 s
@@ -734,6 +735,7 @@ class ControllerServer:
             self.robot.set_acceleration(result.dv)
         self.robot.step(tau)
         t1 = time.perf_counter()
+        self._serve_in_cycle(t0)  # and after the step
         self.last_result = result
         tmax = self.model.tau_max
         ratio = float(np.max(np.abs(tau) / tmax)) if tau.size else 0.0
