@@ -11,9 +11,8 @@ Threads and who touches what:
   something) it builds a :class:`_View`, immutable. At three points inside the next cycle
   (before and after the computation, after the step) it answers the cheap reads
   (``ping``, ``status``, a watched task's ``get_state``...) from it and executes a task's
-  settings changes
-  (``set_weight``, ``set_desired``...: :data:`CYCLE_MUTATIONS`), so that neither waits
-  for the cycle to end; between the computation's phases (the controller's
+  settings changes (``set_weight``, ``set_desired``...: :data:`CYCLE_MUTATIONS`), so
+  that neither waits for the cycle to end; between the computation's phases (the controller's
   ``between_phases`` hook) it answers those reads too. Any other request taken there
   waits for the gap (docs/protocol.md says what a read reflects).
 * requests and reference frames run no Python on zenoh's threads: both wait in zenoh's
