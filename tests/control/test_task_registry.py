@@ -363,3 +363,12 @@ def test_the_spec_names_no_record_may_take():
     public = {n for n in dir(TaskSpec) if not n.startswith("_")}
     own = {f for f in TaskSpec.__dataclass_fields__}
     assert public | own <= d._SPEC_NAMES and own == d.SPEC_COMMON_FIELDS
+
+
+def test_the_registry_knows_every_field_of_a_task_spec():
+    # records may not reuse TaskSpec's own field names: the registry's list is that list
+    import dataclasses
+
+    from ocra_control.taskset.spec import TaskSpec
+
+    assert {f.name for f in dataclasses.fields(TaskSpec)} == d.SPEC_COMMON_FIELDS

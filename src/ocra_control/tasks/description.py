@@ -29,6 +29,7 @@ user's module registers its type when it is imported (import it before loading t
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
@@ -62,6 +63,7 @@ __all__ = [
     "TaskType",
     "Vec3",
     "description_of",
+    "record_field_names",
     "record_fields",
     "register_task_type",
     "task_type",
@@ -259,9 +261,16 @@ class ContactFields:
     no_motion: bool = True
 
 
+@functools.cache
+def record_field_names(record: type) -> tuple[str, ...]:
+    """The field names of a record class, in declaration order (computed once per class:
+    a spec's attribute access asks for them)."""
+    return tuple(f.name for f in dataclasses.fields(record))
+
+
 def record_fields(record: Any) -> dict[str, Any]:
     """A record's fields as a plain dict, in declaration order (values not copied)."""
-    return {f.name: getattr(record, f.name) for f in dataclasses.fields(record)}
+    return {name: getattr(record, name) for name in record_field_names(type(record))}
 
 
 def _check_record(name: str, record: Any, kind: str, needs_contact: bool) -> None:
@@ -284,7 +293,7 @@ def _check_record(name: str, record: Any, kind: str, needs_contact: bool) -> Non
         raise InvalidValueError(f"task type {name!r}: a contact's record must have "
                                 "SegmentFields and ContactFields (the checks between contacts "
                                 "read them); expected them among its bases")
-    if needs_contact and "contact" not in {f.name for f in dataclasses.fields(record)}:
+    if needs_contact and "contact" not in record_field_names(record):
         raise InvalidValueError(f"task type {name!r} acts on a contact (needs_contact) but "
                                 "its record has no 'contact' field; expected one")
 
@@ -395,7 +404,7 @@ class TaskType:
         return {
             "type": self.name, "aliases": list(self.aliases), "kind": self.kind,
             "params": sorted(self.all_params), "elements": sorted(self.all_elements),
-            "fields": [f.name for f in dataclasses.fields(self.record)],
+            "fields": list(record_field_names(self.record)),
             "desired": self.desired.as_dict(), "default_kp": self.default_kp,
             "default_weight": self.default_weight, "doc": self.doc,
         }

@@ -36,7 +36,14 @@ from ocra_utils import InvalidValueError, close_matches
 # Importing the task packages registers the built-in task types.
 from .. import contacts as _contacts  # noqa: F401
 from .. import tasks as _tasks  # noqa: F401
-from ..tasks.description import TaskType, record_fields, task_type, task_types
+from ..tasks.description import (
+    SPEC_COMMON_FIELDS,
+    TaskType,
+    record_field_names,
+    record_fields,
+    task_type,
+    task_types,
+)
 
 __all__ = [
     "CONTACT_TYPES",
@@ -117,7 +124,7 @@ class TaskSpec:
             desc = task_type(type)
         except InvalidValueError as exc:
             raise InvalidValueError(f"task spec {name!r}: {exc}") from None
-        unknown = [k for k in fields if k not in _names(desc.record)]
+        unknown = [k for k in fields if k not in record_field_names(desc.record)]
         if unknown:
             raise InvalidValueError(_no_field(name, desc, unknown[0], "takes no keyword"))
         if record is None:
@@ -149,14 +156,14 @@ class TaskSpec:
         record = self.__dict__.get("record")
         if record is None or name.startswith("__"):
             raise AttributeError(name)
-        if name in _names(type(record)):
+        if name in record_field_names(type(record)):
             return getattr(record, name)
         raise AttributeError(_no_field(self.name, task_type(self.type), name, "has no field"))
 
     def __setattr__(self, name: str, value: Any) -> None:
         if name in _OWN:
             object.__setattr__(self, name, value)
-        elif name in _names(type(self.record)):
+        elif name in record_field_names(type(self.record)):
             setattr(self.record, name, value)
         else:
             raise AttributeError(_no_field(self.name, task_type(self.type), name,
@@ -212,16 +219,12 @@ class TaskSpec:
         return f"TaskSpec({body})"
 
 
-_OWN = frozenset(f.name for f in dataclasses.fields(TaskSpec))
-
-
-def _names(record: type) -> tuple[str, ...]:
-    return tuple(f.name for f in dataclasses.fields(record))
+_OWN = SPEC_COMMON_FIELDS  # TaskSpec's own fields (the registry refuses them in records)
 
 
 def _no_field(name: str, desc: TaskType, key: str, what: str) -> str:
     """``task spec 'x' (type cartesian) has no field 'fram'; expected ...``."""
-    own = _names(desc.record)
+    own = record_field_names(desc.record)
     near = close_matches(key, own)
     hint = f" (did you mean {', '.join(repr(n) for n in near)}?)" if near else ""
     listing = ", ".join(own) if own else "none"
