@@ -118,7 +118,7 @@ CYCLE_MUTATIONS = frozenset({"set_stiffness", "set_damping", "set_weight", "set_
                              "set_priority", "activate", "deactivate", "set_desired",
                              "stream_open", "stream_close"})
 MID_CYCLE_BUDGET = 0.6  # no request is taken mid-cycle once this share of the period is used
-MID_CYCLE_READS = 2  # at most this many requests taken at each point inside a cycle
+MID_CYCLE_REQUESTS = 2  # at most this many requests taken at each point inside a cycle
 REQUEST_MARGIN = 1.5e-4  # [s] no new request is started this close to a deadline
 STATS_EVERY = 50  # cycles between two computations of status's cycle-time percentiles
 HIST_BINS = 100_000  # cycle-time histogram: 1 us bins up to 0.1 s
@@ -453,7 +453,7 @@ class ControllerServer:
         if view is None:
             return
         deferred = self._deferred
-        for _ in range(MID_CYCLE_READS):
+        for _ in range(MID_CYCLE_REQUESTS):
             if time.perf_counter() - t0 > MID_CYCLE_BUDGET * self.period:
                 return
             if deferred:  # the oldest first: one that must wait holds the others back
