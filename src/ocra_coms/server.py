@@ -13,8 +13,10 @@ Threads and who touches what:
   (``ping``, ``status``, a watched task's ``get_state``...) from it and executes a task's
   settings changes (``set_weight``, ``set_desired``...: :data:`CYCLE_MUTATIONS`), so
   that neither waits for the cycle to end; between the computation's phases (the controller's
-  ``between_phases`` hook) it answers those reads too. Any other request taken there
-  waits for the gap (docs/protocol.md says what a read reflects).
+  ``between_phases`` hook) it answers those reads too, and takes the cheapest settings
+  changes (:data:`STAGED_MUTATIONS`): checked and answered there, applied right after the
+  computation. Any other request taken there waits for the gap (docs/protocol.md says
+  what a read reflects).
 * requests and reference frames run no Python on zenoh's threads: both wait in zenoh's
   own ring buffers. The control thread takes requests from theirs while it waits for the
   next deadline (parse, execute, reply: one thread, no hand-over), and drains the
@@ -45,6 +47,7 @@ from __future__ import annotations
 import collections
 import contextlib
 import dataclasses
+import functools
 import math
 import sys
 import threading
@@ -117,6 +120,11 @@ WATCH_CYCLES = 2000
 CYCLE_MUTATIONS = frozenset({"set_stiffness", "set_damping", "set_weight", "set_level",
                              "set_priority", "activate", "deactivate", "set_desired",
                              "stream_open", "stream_close"})
+#: the settings changes also accepted *during* the computation (between its phases): each
+#: is checked whole and answered there, and applied right after the computation, before
+#: any other request; once checked, applying it only stores the checked values, it cannot
+#: fail (the others, which go through the controller's own checks, wait for the next point)
+STAGED_MUTATIONS = frozenset({"set_stiffness", "set_damping", "set_weight", "set_desired"})
 MID_CYCLE_BUDGET = 0.6  # no request is taken mid-cycle once this share of the period is used
 MID_CYCLE_REQUESTS = 2  # at most this many requests taken at each point inside a cycle
 REQUEST_MARGIN = 1.5e-4  # [s] no new request is started this close to a deadline
@@ -192,20 +200,20 @@ def _num(args: dict, key: str, default: Any = ..., *, minimum: float | None = No
 
 
 def _gain_value(args: dict, key: str = "value") -> float | np.ndarray:
+    """A gain or weight argument: a number or a non-empty list of numbers, each finite and
+    in [0, 1e9] (checked element by element in Python: for the few numbers a request
+    carries that is several times faster than numpy's reductions)."""
     if key not in args:
         raise ProtocolError(f"missing argument {key!r} (a number or a list of numbers)")
     v = args[key]
     if isinstance(v, bool) or not isinstance(v, (int, float, list)):
         raise ProtocolError(f"argument {key!r}: expected a number or a list, got {v!r:.60}")
-    if isinstance(v, list):
-        if not v or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
-            raise ProtocolError(f"argument {key!r}: expected a non-empty list of numbers")
-        arr = np.asarray(v, dtype=float)
-    else:
-        arr = np.asarray(float(v))
-    if not np.all(np.isfinite(arr)) or np.any(arr < 0) or np.abs(arr).max() > 1e9:
+    values = v if isinstance(v, list) else (v,)
+    if not values or not all(type(x) is float or (type(x) is int) for x in values):
+        raise ProtocolError(f"argument {key!r}: expected a non-empty list of numbers")
+    if not all(0.0 <= x <= 1e9 for x in values):  # NaN fails both comparisons
         raise InvalidValueError(f"argument {key!r}: expected finite values in [0, 1e9]")
-    return float(arr) if arr.ndim == 0 else arr
+    return np.array(v, dtype=float) if isinstance(v, list) else float(v)
 
 
 class ControllerServer:
@@ -285,6 +293,8 @@ class ControllerServer:
         self._next_sub = 0
         #: requests taken during a cycle that must wait for the gap after it (in order)
         self._deferred: collections.deque[tuple[Any, Any]] = collections.deque()
+        #: changes accepted during the computation, applied right after it (in order)
+        self._staged: list[tuple[str, str, Callable[[], None]]] = []
         self._watched: dict[str, int] = {}  # task -> last cycle a read asked for its state
         self._view: _View | None = None
         self._view_stale = True
@@ -310,6 +320,12 @@ class ControllerServer:
         self._threads: list[threading.Thread] = []
         self._zenoh_objects: list[Any] = []
         self._ref_sub: Any = None
+        self._plans: dict[str, Callable[[str, dict], tuple[Callable[[], None], Any]]] = {
+            "set_stiffness": lambda n, a: self._plan_gain(n, a, "kp"),
+            "set_damping": lambda n, a: self._plan_gain(n, a, "kd"),
+            "set_weight": self._plan_weight,
+            "set_desired": self._plan_desired,
+        }
         self._handlers = self._make_handlers()
         self._stop_requested_by: str | None = None
 
@@ -476,13 +492,38 @@ class ControllerServer:
         if isinstance(req, bytes):
             return False
         task, op, args, rid = req
-        if changes and task is not None and op in CYCLE_MUTATIONS:
-            self._execute(query, req)  # marks the view stale
+        if task is not None and op in CYCLE_MUTATIONS:
+            if changes:
+                self._execute(query, req)  # marks the view stale
+                return True
+            if op not in STAGED_MUTATIONS:
+                return False
+            self._view_stale = True  # the reads after it wait for the gap
+            self._reply(query, self._answer(task, op, args, rid, self._stage))
             return True
         if not self._view_stale and self._viewable(view, task, op):
-            self._reply(query, self._answer(task, op, args, rid, view))
+            self._reply(query, self._answer(task, op, args, rid, functools.partial(
+                self._view_read, view)))
             return True
         return False
+
+    def _stage(self, task: str, op: str, args: dict) -> Any:
+        """Check a settings change taken during the computation and keep its application
+        for right after it (:data:`STAGED_MUTATIONS`); its result is the reply's."""
+        apply, result = self._plans[op](task, args)
+        self._staged.append((task, op, apply))
+        return result
+
+    def _apply_staged(self) -> None:
+        """Apply the changes staged during the computation, in the order they came."""
+        staged, self._staged = self._staged, []
+        for task, op, apply in staged:
+            try:
+                apply()
+            except Exception as exc:  # cannot happen once checked: say so if it does
+                self.stats.request_errors += 1
+                self.event("staged_change_failed", task=task, op=op,
+                           error=f"{type(exc).__name__}: {exc}")
 
     def _serve_between_phases(self) -> None:
         """The controller's :attr:`~ocra_control.WholeBodyController.between_phases` while
@@ -726,6 +767,8 @@ class ControllerServer:
             result = self.controller.compute()
         except Exception as exc:  # a bug below: keep the robot safe and the server up
             result = self._safe_result(exc)
+        if self._staged:
+            self._apply_staged()
         self._serve_in_cycle(t0)
         tau = result.tau
         if not (result.ok and np.all(np.isfinite(tau))):
@@ -908,8 +951,10 @@ class ControllerServer:
         return n
 
     def _answer(self, task: str | None, op: str, args: dict, rid: Any,
-                view: _View | None = None) -> bytes:
-        """Execute one request; with ``view``, a read answered from it (see VIEW_OPS)."""
+                call: Callable[[str | None, str, dict], Any] | None = None) -> bytes:
+        """Execute one request and encode its reply; ``call(task, op, args)``, if given,
+        produces the result instead of the request's handler (a read answered from a
+        view, a change staged during the computation)."""
         table = self._handlers["task" if task is not None else "server"]
         fn = table.get(op)
         if fn is None:
@@ -931,8 +976,8 @@ class ControllerServer:
                 "ProtocolError", f"{op}: unknown arguments {sorted(unknown)}; expected "
                 f"{sorted(allowed) if allowed else 'none'}", rid=rid)
         try:
-            if view is not None:
-                result = self._view_read(view, task, op, args)
+            if call is not None:
+                result = call(task, op, args)
             else:
                 result = fn(task, args) if task is not None else fn(args)
             return wire.encode_reply(result, rid=rid)
@@ -969,11 +1014,11 @@ class ControllerServer:
         task = {
             "describe": lambda n, a: self._describe(self._task(n)),
             "get_stiffness": lambda n, a: np.asarray(self._motion(n).kp).tolist(),
-            "set_stiffness": self._set_kp,
+            "set_stiffness": self._planned("set_stiffness"),
             "get_damping": lambda n, a: np.asarray(self._motion(n).kd).tolist(),
-            "set_damping": self._set_kd,
+            "set_damping": self._planned("set_damping"),
             "get_weight": lambda n, a: self._task(n).weight.tolist(),
-            "set_weight": self._set_weight,
+            "set_weight": self._planned("set_weight"),
             "get_level": lambda n, a: self._task(n).level,
             "set_level": self._set_level,
             "get_priority": self._get_priority,
@@ -984,11 +1029,21 @@ class ControllerServer:
             "get_state": self._get_state,
             "get_desired": lambda n, a: self._get_state(n, a)["desired"],
             "get_error": lambda n, a: self._get_state(n, a)["error"],
-            "set_desired": self._set_desired,
+            "set_desired": self._planned("set_desired"),
             "stream_open": self._stream_open,
             "stream_close": self._stream_close,
         }
         return {"server": server, "task": task}
+
+    def _planned(self, op: str) -> Callable[[str, dict], Any]:
+        """The handler of a :data:`STAGED_MUTATIONS` request: its plan, applied at once."""
+        plan = self._plans[op]
+
+        def run(name: str, args: dict) -> Any:
+            apply, result = plan(name, args)
+            apply()
+            return result
+        return run
 
     def _help(self, args: dict) -> dict:
         return {"protocol": wire.PROTOCOL_VERSION,
@@ -1097,35 +1152,46 @@ class ControllerServer:
                              f"numbers, got {value.size}")
         return value
 
-    def _set_kp(self, name: str, args: dict) -> Any:
+    # A plan checks a settings change whole and returns (apply, result): ``apply()`` only
+    # stores the checked values, so it cannot fail; ``result`` is the reply's.
+    def _plan_gain(self, name: str, args: dict, attr: str) -> tuple[Callable[[], None], Any]:
         task = self._motion(name)
-        task.kp = self._sized(task, _gain_value(args), "stiffness")
-        return np.asarray(task.kp).tolist()
+        what = "stiffness" if attr == "kp" else "damping"
+        value = self._sized(task, _gain_value(args), what)
 
-    def _set_kd(self, name: str, args: dict) -> Any:
-        task = self._motion(name)
-        task.kd = self._sized(task, _gain_value(args), "damping")
-        return np.asarray(task.kd).tolist()
+        def apply() -> None:
+            setattr(task, attr, value)
+        return apply, np.asarray(value).tolist()
 
-    def _set_weight(self, name: str, args: dict) -> Any:
+    def _plan_weight(self, name: str, args: dict) -> tuple[Callable[[], None], Any]:
         task = self._task(name)
         value = self._sized(task, _gain_value(args), "weight")
         duration = _num(args, "duration", 0.0, minimum=0.0)
-        if hasattr(self.controller, "set_weight"):
-            self.controller.set_weight(name, value, duration)
+        target = np.full(task.dim, value) if isinstance(value, float) else value
+        ctrl = self.controller
+        if hasattr(ctrl, "set_weight"):
+            def apply() -> None:
+                ctrl.set_weight(name, value, duration)
         elif duration:  # the server ramps it, one step per cycle, on the control thread
-            start = task.weight.copy()
-            end = np.broadcast_to(np.asarray(value, dtype=float), start.shape).copy()
+            def apply() -> None:
+                def step(w: np.ndarray, task: Any = task) -> None:
+                    task.weight = w
 
-            def apply(w: np.ndarray, task: Any = task) -> None:
-                task.weight = w
-
-            self._ramps.start(("weight", name), Ramp(start, end, duration, apply))
-            return end.tolist()
+                self._ramps.start(("weight", name),
+                                  Ramp(task.weight, target, duration, step))
         else:
-            self._ramps.cancel(("weight", name))
-            task.weight = value
-        return task.weight.tolist()
+            def apply() -> None:
+                self._ramps.cancel(("weight", name))
+                task.weight = target
+        return apply, target.tolist()  # the new weight; with a duration, its target
+
+    def _plan_desired(self, name: str, args: dict) -> tuple[Callable[[], None], Any]:
+        task = self._task(name)
+        pos, vel, acc = parse_desired(task, args)
+
+        def apply() -> None:
+            apply_desired(task, pos, vel, acc)
+        return apply, {"applied_at_cycle": self._in_force}
 
     def _set_level(self, name: str, args: dict) -> Any:
         task = self._task(name)

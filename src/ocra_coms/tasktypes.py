@@ -141,7 +141,7 @@ def _vec(value: Any, size: int, what: str) -> np.ndarray:
         arr = arr.reshape(1)
     if arr.shape != (size,):
         raise ShapeError(f"{what}: expected {size} numbers, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)) or np.abs(arr).max(initial=0.0) > MAX_ABS:
+    if not np.abs(arr).max(initial=0.0) <= MAX_ABS:  # NaN fails it, and so does inf
         raise InvalidValueError(f"{what}: expected finite numbers of magnitude <= {MAX_ABS:g}")
     return arr
 

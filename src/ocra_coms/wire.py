@@ -164,17 +164,33 @@ def _reject_constant(name: str) -> Any:
     raise ProtocolError(f"JSON: {name} is not a number; expected finite numbers only")
 
 
+#: one encoder and one decoder for every message (``json.dumps`` / ``json.loads`` with
+#: options build a new one per call: a third of a short request's encoding time)
+_ENCODER = json.JSONEncoder(separators=(",", ":"), allow_nan=False)
+_DECODER = json.JSONDecoder(parse_constant=_reject_constant)
+_PLAIN_DECODER = json.JSONDecoder()
+
+
+def _json(msg: dict[str, Any]) -> bytes:
+    """``msg`` as compact standard JSON: as it is when it already is plain JSON (the common
+    case, one pass), else after :func:`_finite_json` (numpy values, NaN and inf as null)."""
+    try:
+        return _ENCODER.encode(msg).encode()
+    except (TypeError, ValueError):
+        return _ENCODER.encode(_finite_json(msg)).encode()
+
+
 def encode_request(op: str, args: dict[str, Any] | None = None, *, rid: int | None = None) -> bytes:
     """``{"v": 1, "op": op, "args": {...}, "id": rid}`` as UTF-8 JSON."""
     if not isinstance(op, str) or not op:
         raise ProtocolError(f"op: expected a request name (a string), got {op!r:.80}")
     if args is not None and not isinstance(args, dict):
         raise ProtocolError(f"args: expected a dict, got {type(args).__name__}")
-    msg: dict[str, Any] = {"v": PROTOCOL_VERSION, "op": op, "args": _finite_json(args or {})}
+    msg: dict[str, Any] = {"v": PROTOCOL_VERSION, "op": op, "args": args or {}}
     if rid is not None:
         msg["id"] = rid
     try:
-        return json.dumps(msg, separators=(",", ":"), allow_nan=False).encode()
+        return _json(msg)
     except (TypeError, ValueError, RecursionError) as exc:  # bytes, objects, surrogates...
         raise ProtocolError(f"request {op!r}: its arguments are not JSON ({exc}); expected "
                             "numbers, strings, booleans, None, lists and dicts") from None
@@ -188,7 +204,7 @@ def decode_request(payload: bytes) -> tuple[str, dict[str, Any], Any]:
     if not payload:
         raise ProtocolError('empty request; expected a JSON object {"v": 1, "op": ...}')
     try:
-        msg = json.loads(payload.decode("utf-8"), parse_constant=_reject_constant)
+        msg = _DECODER.decode(payload.decode("utf-8"))
     except ProtocolError:
         raise
     except (UnicodeDecodeError, ValueError, RecursionError) as exc:
@@ -217,10 +233,10 @@ def decode_request(payload: bytes) -> tuple[str, dict[str, Any], Any]:
 
 def encode_reply(result: Any = None, *, rid: Any = None) -> bytes:
     """An ok reply: ``{"v": 1, "ok": true, "result": ...}``."""
-    msg: dict[str, Any] = {"v": PROTOCOL_VERSION, "ok": True, "result": _finite_json(result)}
+    msg: dict[str, Any] = {"v": PROTOCOL_VERSION, "ok": True, "result": result}
     if rid is not None:
         msg["id"] = rid
-    return json.dumps(msg, separators=(",", ":"), allow_nan=False).encode()
+    return _json(msg)
 
 
 def error_reply(error: str, message: str, *, rid: Any = None,
@@ -232,13 +248,13 @@ def error_reply(error: str, message: str, *, rid: Any = None,
     msg: dict[str, Any] = {"v": PROTOCOL_VERSION, "ok": False, "error": err}
     if rid is not None:
         msg["id"] = rid
-    return json.dumps(msg, separators=(",", ":"), allow_nan=False).encode()
+    return _json(msg)
 
 
 def decode_reply(payload: bytes) -> dict[str, Any]:
     """The reply object (``ok`` and ``result`` or ``error``), checked."""
     try:
-        msg = json.loads(payload.decode("utf-8"))
+        msg = _PLAIN_DECODER.decode(payload.decode("utf-8"))
     except (UnicodeDecodeError, ValueError) as exc:
         raise ProtocolError(f"reply is not UTF-8 JSON ({exc})") from None
     if not isinstance(msg, dict) or "ok" not in msg:

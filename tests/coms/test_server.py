@@ -365,3 +365,77 @@ def test_reads_are_answered_between_the_computation_phases():
     n = len(calls)
     srv.controller.between_phases()
     assert len(calls) == n + 1
+
+
+def test_a_settings_change_taken_during_the_computation_is_answered_there_applied_after():
+    # set_desired (a STAGED_MUTATIONS one) taken between the computation's phases: checked
+    # and answered while the controller still computes, applied right after it, so the
+    # computation under way never sees it and the next one does (its applied_at_cycle)
+    import threading
+
+    ep = endpoint()
+    srv = integrated_server(ep, rate=20.0)  # 50 ms periods: the points have time to spare
+    task = srv.controller.tasks["r_hand"]
+    armed, ready, sent, replied = (threading.Event() for _ in range(4))
+    calls: list[int] = []
+    during: dict[str, object] = {}
+
+    def hook():  # the controller's own hook: the server calls it after serving its point
+        k = srv.stats.cycles
+        calls.append(k)
+        if not armed.is_set() or "cycle" in during and during["cycle"] != k:
+            return
+        if "cycle" not in during:  # the first point of the armed cycle: let the request come
+            during["cycle"] = k
+            ready.set()
+            assert sent.wait(10.0)
+            time.sleep(0.01)  # it waits in zenoh's queue for the next point, this cycle's
+            return
+        if "replied" not in during:  # the next point took it: its reply comes meanwhile
+            during["replied"] = replied.wait(10.0)
+            during["seen"] = np.array(task.desired_position, copy=True)
+
+    srv.controller.between_phases = hook
+    srv.start()
+    try:
+        assert wait_until(lambda: srv.stats.cycles > 20, 30.0)
+        with ControllerClient(connect=ep, timeout=10.0, request_timeout=10.0) as client:
+            hand = client.task("r_hand")
+            p0 = np.asarray(hand.get_state()["desired"])
+            target = p0 + np.array([0.0, 0.002, 0.0])
+            out = {}
+
+            def send():
+                assert ready.wait(10.0)  # the computation is under way
+                sent.set()
+                out["reply"] = hand.set_desired(target.tolist())
+                replied.set()
+
+            armed.set()
+            th = threading.Thread(target=send)
+            th.start()
+            th.join(30.0)
+            assert wait_until(lambda: "seen" in during, 10.0)
+            k = during["cycle"]
+            assert during["replied"] is True  # answered while the computation ran
+            np.testing.assert_allclose(during["seen"], p0, rtol=0, atol=1e-12)
+            assert out["reply"]["applied_at_cycle"] == k + 1
+            assert wait_until(lambda: srv.stats.cycles > k + 1, 10.0)
+            np.testing.assert_allclose(task.desired_position, target, rtol=0, atol=1e-12)
+            # a bad change taken there changes nothing either
+            with pytest.raises(RemoteError, match="ShapeError|expected 3"):
+                hand.set_desired([0.0, 0.0])
+            np.testing.assert_allclose(task.desired_position, target, rtol=0, atol=1e-12)
+    finally:
+        srv.close()
+    assert srv.stats.request_errors >= 1
+
+
+def test_every_staged_change_has_a_plan():
+    from ocra_coms.server import CYCLE_MUTATIONS, STAGED_MUTATIONS
+
+    srv = integrated_server(endpoint())
+    try:
+        assert set(srv._plans) == STAGED_MUTATIONS <= CYCLE_MUTATIONS
+    finally:
+        srv.close()

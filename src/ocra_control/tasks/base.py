@@ -85,7 +85,8 @@ def check_gain(value: float | npt.ArrayLike, name: str, task: str) -> float | np
     if arr.ndim > 1:
         raise InvalidValueError(f"task {task!r}: {name} expected a number or one per row, "
                                 f"got an array of shape {arr.shape}")
-    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+    # two reductions decide it: NaN propagates into both, an infinity shows in the largest
+    if arr.size and not (arr.min() >= 0.0 and math.isfinite(arr.max())):
         raise InvalidValueError(f"task {task!r}: {name} must be finite and >= 0, got {value!r}")
     return float(arr) if arr.ndim == 0 else arr.copy()
 
