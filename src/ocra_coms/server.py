@@ -461,8 +461,9 @@ class ControllerServer:
     def _serve_in_cycle(self, t0: float, changes: bool = True) -> None:
         """Serve the requests that came during this cycle (control thread, at the points
         inside a cycle): a task's settings change (:data:`CYCLE_MUTATIONS`) is executed if
-        ``changes`` (between the cycle's steps, not between the computation's phases), a
-        read is answered from the last view while no change made it stale; any other
+        ``changes`` (between the cycle's steps), else staged if it may be
+        (:data:`STAGED_MUTATIONS`, between the computation's phases); a read is answered
+        from the last view while no change made it stale; any other
         request waits for the gap, and so does everything after it (a client's requests
         stay in order)."""
         view = self._view
@@ -527,8 +528,8 @@ class ControllerServer:
 
     def _serve_between_phases(self) -> None:
         """The controller's :attr:`~ocra_control.WholeBodyController.between_phases` while
-        the loop runs: reads only (nothing may change while the controller computes), then
-        the hook the controller had before, if any."""
+        the loop runs: reads, and the staged changes (nothing changes while the controller
+        computes: those are applied after it), then the hook the controller had, if any."""
         self._serve_in_cycle(self._cycle_start, changes=False)
         if self._user_hook is not None:
             self._user_hook()

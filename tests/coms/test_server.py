@@ -383,7 +383,7 @@ def test_a_settings_change_taken_during_the_computation_is_answered_there_applie
     def hook():  # the controller's own hook: the server calls it after serving its point
         k = srv.stats.cycles
         calls.append(k)
-        if not armed.is_set() or "cycle" in during and during["cycle"] != k:
+        if not armed.is_set() or ("cycle" in during and during["cycle"] != k):
             return
         if "cycle" not in during:  # the first point of the armed cycle: let the request come
             during["cycle"] = k
@@ -423,7 +423,7 @@ def test_a_settings_change_taken_during_the_computation_is_answered_there_applie
             assert wait_until(lambda: srv.stats.cycles > k + 1, 10.0)
             np.testing.assert_allclose(task.desired_position, target, rtol=0, atol=1e-12)
             # a bad change taken there changes nothing either
-            with pytest.raises(RemoteError, match="ShapeError|expected 3"):
+            with pytest.raises(RemoteError, match=r"ShapeError|expected 3"):
                 hand.set_desired([0.0, 0.0])
             np.testing.assert_allclose(task.desired_position, target, rtol=0, atol=1e-12)
     finally:
