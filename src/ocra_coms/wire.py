@@ -353,7 +353,9 @@ def decode_reference(payload: bytes) -> Reference:
     if body % 8:
         raise ProtocolError(f"reference body of {body} bytes; expected float64 values")
     values = np.frombuffer(payload, dtype="<f8", offset=REF_HEADER.size).astype(float)
-    if not np.all(np.isfinite(values)):
+    # one dot product decides the common case (NaN and inf propagate through it; a sum of
+    # squares that overflows with finite values falls through to the exact test)
+    if not math.isfinite(values.dot(values)) and not np.all(np.isfinite(values)):
         raise ProtocolError("reference holds NaN or infinite values; expected finite numbers")
     n_total = values.size
     has_v, has_a = bool(flags & FLAG_VELOCITY), bool(flags & FLAG_ACCELERATION)
