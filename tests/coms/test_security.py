@@ -1,5 +1,6 @@
 """Security: loopback only by default; TLS with user/password authentication from a zenoh
-config file (certificates made here with openssl); a wrong password is refused."""
+config file (certificates made here with openssl); a wrong password is refused; the access
+control list of docs/zenoh/server-acl.json5 keeps an observer to the published state."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import pytest
 
 from ocra_coms import ControllerClient, ServerUnavailableError
 
-from .helpers import free_port, server_process
+from .helpers import ROOT, endpoint, free_port, integrated_server, server_process, wait_until
 
 pytestmark = pytest.mark.slow
 
@@ -108,3 +109,55 @@ def test_tls_and_password_authentication(certificates):
         with pytest.raises(ServerUnavailableError):  # plain TCP to the TLS port
             ControllerClient(connect=f"tcp/127.0.0.1:{port}", timeout=2.0).connect()
     assert proc.returncode == 0, proc.output
+
+
+def _user_conf(d, ep: str, user: str, password: str) -> str:
+    path = d / f"{user}.json5"
+    path.write_text(json.dumps({
+        "mode": "client", "connect": {"endpoints": [ep]},
+        "scouting": {"multicast": {"enabled": False}},
+        "transport": {"auth": {"usrpwd": {"user": user, "password": password}}},
+    }))
+    return str(path)
+
+
+def test_the_example_access_control_list_keeps_an_observer_to_the_state(tmp_path):
+    import time
+
+    import zenoh
+
+    from ocra_coms import wire
+
+    (tmp_path / "users.txt").write_text("operator:op-pass\nobserver:obs-pass\n")
+    example = (ROOT / "docs" / "zenoh" / "server-acl.json5").read_text()
+    assert '"users.txt"' in example
+    conf = tmp_path / "server.json5"
+    conf.write_text(example.replace('"users.txt"', json.dumps(str(tmp_path / "users.txt"))))
+    ep = endpoint()
+    srv = integrated_server(ep, zenoh_config=str(conf)).start()
+    try:
+        with ControllerClient(zenoh_config=_user_conf(tmp_path, ep, "operator", "op-pass"),
+                              timeout=30.0, request_timeout=10.0) as operator:
+            hand = operator.task("r_hand")
+            assert hand.set_weight(50.0) == [50.0, 50.0, 50.0]  # the operator may command
+            p = hand.get_state()["current"]
+            observer_conf = _user_conf(tmp_path, ep, "observer", "obs-pass")
+            with pytest.raises(ServerUnavailableError):  # its requests never reach the server
+                ControllerClient(zenoh_config=observer_conf, timeout=2.0).connect()
+            s = zenoh.open(zenoh.Config.from_file(observer_conf))
+            try:
+                frames = []
+                sub = s.declare_subscriber(operator.keys.robot_state, lambda smp: frames.append(1))
+                received = srv.stats.refs_received
+                for i in range(20):  # a reference stream of its own: dropped
+                    s.put(operator.keys.task_ref("r_hand"),
+                          wire.encode_reference("position", [p[0], p[1] + 0.05, p[2]], seq=i))
+                    time.sleep(0.01)
+                assert wait_until(lambda: len(frames) > 5, 10.0)  # but it sees the state
+                sub.undeclare()
+            finally:
+                s.close()
+            assert srv.stats.refs_received == received
+            assert hand.get_weight() == [50.0, 50.0, 50.0]
+    finally:
+        srv.close()
