@@ -439,7 +439,7 @@ class ControllerServer:
             op, args, rid = wire.decode_request(payload)
         except ProtocolError as exc:
             self.stats.request_errors += 1
-            return wire.error_reply("ProtocolError", str(exc))
+            return wire.error_reply("ProtocolError", str(exc), rid=getattr(exc, "rid", None))
         except Exception as exc:  # whatever the bytes, the loop goes on
             self.stats.request_errors += 1
             return wire.error_reply("ProtocolError", f"unreadable request: {exc}")
@@ -714,6 +714,7 @@ class ControllerServer:
         q, v = self.robot.state()
         self.model.update(q, v)
         deadline = time.perf_counter()
+        paused = 0  # periods spent paused
         while not self._quit.is_set():
             if self.realtime:
                 served = 0
@@ -734,7 +735,11 @@ class ControllerServer:
             t0 = time.perf_counter()
             if self.run_state == "running":
                 self._cycle(t0)
-            else:
+            else:  # paused: no cycle, the last state still published at the same rates
+                paused += 1
+                if self.last_result is not None and self._publication_due(paused):
+                    self._snapshot(self.stats.cycles, *self.robot.state(), self.last_result,
+                                   tick=paused)
                 time.sleep(0 if self.realtime else 1e-3)
             end = time.perf_counter()
             if self.realtime:
@@ -746,6 +751,9 @@ class ControllerServer:
                 self.stats.overruns += 1
             if self.run_state == "running" or self._view_stale:
                 self._publish_view()  # what the reads during the next cycle see
+        if self.last_result is not None:  # the last frames say the run has ended
+            self._snapshot(self.stats.cycles, *self.robot.state(), self.last_result, tick=0,
+                           run_state="stopped")
 
     def _cycle(self, t0: float) -> None:
         if self._view_stale:  # requests changed things after the last cycle
@@ -785,8 +793,7 @@ class ControllerServer:
         st.max_tau_ratio = max(st.max_tau_ratio, ratio)
         i = k % self._cycle_times.size
         self._compute_times[i] = t1 - t0
-        if (self._state_every and k % self._state_every == 0) or \
-                (self._task_every and k % self._task_every == 0):
+        if self._publication_due(k):
             self._snapshot(k, q, v, result)
         if self.recorder is not None:
             self._record(q, result, ratio, t1 - t0)
@@ -893,20 +900,27 @@ class ControllerServer:
                 W[i] = w
         return [c.name for c in contacts], W
 
-    def _snapshot(self, k: int, q: np.ndarray, v: np.ndarray, result: Any) -> None:
+    def _publication_due(self, tick: int) -> bool:
+        return bool((self._state_every and tick % self._state_every == 0)
+                    or (self._task_every and tick % self._task_every == 0))
+
+    def _snapshot(self, k: int, q: np.ndarray, v: np.ndarray, result: Any,
+                  tick: int | None = None, run_state: str | None = None) -> None:
+        """Hand the publisher the frames due at ``tick`` (default: cycle ``k``)."""
         if self._outbox is not None:
             self.stats.publish_skipped += 1
+        tick = k if tick is None else tick
         t = self.robot.time
         robot = None
-        if self._state_every and k % self._state_every == 0:
+        if self._state_every and tick % self._state_every == 0:
             _, W = self._contact_wrenches(result)
             i = (k - 1) % self._cycle_times.size
             timings = np.array([float(result.timings.get("total", math.nan)),
                                 float(self._cycle_times[i])])
-            robot = wire.encode_robot_state(k, t, bool(result.ok), self.run_state,
+            robot = wire.encode_robot_state(k, t, bool(result.ok), run_state or self.run_state,
                                             self.stats.overruns, q, v, result.tau, W, timings)
         tasks: list[tuple[str, bytes]] = []
-        if self._task_every and k % self._task_every == 0:
+        if self._task_every and tick % self._task_every == 0:
             for name, task in self.controller.tasks.items():
                 cur, des, err = read_task(task, self.model)
                 seq, rc = self._applied.get(name, (0, 0))
@@ -1197,9 +1211,12 @@ class ControllerServer:
     def _set_level(self, name: str, args: dict) -> Any:
         task = self._task(name)
         lv = args.get("level")
-        if isinstance(lv, bool) or not isinstance(lv, int) or not 0 <= lv <= 1000:
+        if isinstance(lv, bool) or not isinstance(lv, int):
             raise ProtocolError(f"argument 'level': expected an integer in [0, 1000], got "
                                 f"{lv!r:.40}")
+        if not 0 <= lv <= 1000:
+            raise InvalidValueError(f"argument 'level': expected an integer in [0, 1000], "
+                                    f"got {lv}")
         duration = _num(args, "duration", 0.0, minimum=0.0)
         if hasattr(self.controller, "set_level"):
             self.controller.set_level(name, lv, duration)

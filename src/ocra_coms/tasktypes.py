@@ -204,9 +204,8 @@ def check_reference(task: Task, ref: Reference) -> tuple[np.ndarray, np.ndarray 
         if part is not None and part.size != n_rate:
             raise ShapeError(f"task {task.name!r}: {what} of {part.size} values; "
                              f"expected {n_rate}")
-    for part in (ref.position, ref.velocity, ref.acceleration):  # (finite: decoded)
-        if part is not None and not part.dot(part) <= MAX_ABS * MAX_ABS \
-                and np.abs(part).max(initial=0.0) > MAX_ABS:
+    for part in (ref.position, ref.velocity, ref.acceleration):  # one by one, as decoded
+        if part is not None and not all(-MAX_ABS <= x <= MAX_ABS for x in part.tolist()):
             raise InvalidValueError(f"task {task.name!r}: values of magnitude > {MAX_ABS:g}")
     return _checked(task, form, ref.position), ref.velocity, ref.acceleration
 

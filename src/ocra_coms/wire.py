@@ -196,6 +196,22 @@ def encode_request(op: str, args: dict[str, Any] | None = None, *, rid: int | No
                             "numbers, strings, booleans, None, lists and dicts") from None
 
 
+class RequestError(ProtocolError):
+    """A malformed request that is still a JSON object: its ``id`` is echoed in the error
+    reply (``rid``; ``None`` when it had none)."""
+
+    def __init__(self, message: str, rid: Any = None) -> None:
+        super().__init__(message)
+        self.rid = rid
+
+
+def _json_type(value: Any) -> str:
+    """The JSON name of a decoded value's type (for messages: ``array``, not ``list``)."""
+    names = {dict: "object", list: "array", str: "string", bool: "boolean", int: "number",
+             float: "number", type(None): "null"}
+    return names.get(type(value), type(value).__name__)
+
+
 def decode_request(payload: bytes) -> tuple[str, dict[str, Any], Any]:
     """``(op, args, id)`` of a request, or :class:`ProtocolError` saying what was wrong."""
     if len(payload) > MAX_REQUEST_BYTES:
@@ -213,22 +229,24 @@ def decode_request(payload: bytes) -> tuple[str, dict[str, Any], Any]:
     if not isinstance(msg, dict):
         raise ProtocolError(f"request is a JSON {type(msg).__name__}; expected an object "
                             '{"v": 1, "op": ..., "args": {...}}')
+    rid = msg.get("id")
     v = msg.get("v")
     if v != PROTOCOL_VERSION or isinstance(v, bool):
-        raise ProtocolError(f"protocol version {v!r}; this server speaks version "
-                            f"{PROTOCOL_VERSION} (field \"v\")")
+        raise RequestError(f"protocol version {'missing' if v is None else repr(v)}; this "
+                           f"server speaks version {PROTOCOL_VERSION} (field \"v\")", rid)
     op = msg.get("op")
     if not isinstance(op, str) or not op:
-        raise ProtocolError(f"field \"op\": expected a request name (string), got {op!r}")
+        raise RequestError(f"field \"op\": expected a request name (string), got {op!r}", rid)
     args = msg.get("args", {})
     if args is None:
         args = {}
     if not isinstance(args, dict):
-        raise ProtocolError(f"field \"args\": expected an object, got {type(args).__name__}")
+        raise RequestError(f"field \"args\": expected an object, got {_json_type(args)}", rid)
     unknown = set(msg) - {"v", "op", "args", "id"}
     if unknown:
-        raise ProtocolError(f"unknown request fields {sorted(unknown)}; expected v, op, args, id")
-    return op, args, msg.get("id")
+        raise RequestError(f"unknown request fields {sorted(unknown)}; expected v, op, args, "
+                           "id", rid)
+    return op, args, rid
 
 
 def encode_reply(result: Any = None, *, rid: Any = None) -> bytes:
@@ -353,9 +371,9 @@ def decode_reference(payload: bytes) -> Reference:
     if body % 8:
         raise ProtocolError(f"reference body of {body} bytes; expected float64 values")
     values = np.frombuffer(payload, dtype="<f8", offset=REF_HEADER.size).astype(float)
-    # one dot product decides the common case (NaN and inf propagate through it; a sum of
-    # squares that overflows with finite values falls through to the exact test)
-    if not math.isfinite(values.dot(values)) and not np.all(np.isfinite(values)):
+    # compared one by one (NaN fails both comparisons): for the few numbers of a frame,
+    # several times faster than numpy's reductions
+    if not all(-math.inf < x < math.inf for x in values.tolist()):
         raise ProtocolError("reference holds NaN or infinite values; expected finite numbers")
     n_total = values.size
     has_v, has_a = bool(flags & FLAG_VELOCITY), bool(flags & FLAG_ACCELERATION)

@@ -70,6 +70,7 @@ def test_every_bad_request_gets_an_error_reply(served):
         (lambda: hand.set_stiffness([1.0, 2.0]), "", ""),
         (lambda: hand._r("set_weight"), "ProtocolError", "value"),
         (lambda: hand._r("set_level", level=1.5), "ProtocolError", "integer"),
+        (lambda: hand._r("set_level", level=5000), "InvalidValueError", "1000"),
         (lambda: hand.set_desired([0.1, 0.2]), "ShapeError", "3 numbers"),
         (lambda: hand._r("set_desired", position=[0, 0, 0], orientation=[0, 0, 0, 1]),
          "ProtocolError", "unknown fields"),
@@ -89,6 +90,21 @@ def test_every_bad_request_gets_an_error_reply(served):
             assert info.value.message and __import__("re").search(words, info.value.message)
     assert "com" in client.task_names()  # remove_tasks was all or nothing
     assert srv.stats.fallbacks == 0 and not srv.finished
+
+
+def test_a_malformed_request_object_gets_its_id_back(served):
+    _, client, _ = served
+    for payload, words in [(b'{"v": 2, "op": "ping", "id": 41}', "version 2"),
+                           (b'{"op": "ping", "id": 41}', "version missing"),
+                           (b'{"v": 1, "op": "ping", "extra": 0, "id": 41}', "extra"),
+                           (b'{"v": 1, "op": "ping", "args": [1], "id": 41}', "array"),
+                           (b'{"v": 1, "op": 7, "id": 41}', "op")]:
+        reply = wire.decode_reply(client.raw_request(client.keys.rpc, payload))
+        assert not reply["ok"] and reply["error"]["type"] == "ProtocolError"
+        assert words in reply["error"]["message"], reply
+        assert reply.get("id") == 41, reply
+    reply = wire.decode_reply(client.raw_request(client.keys.rpc, b'[1, 2]'))  # no object
+    assert reply["error"]["type"] == "ProtocolError" and "id" not in reply
 
 
 def test_a_pose_arrives_whole_or_not_at_all(served):
@@ -203,10 +219,27 @@ def test_pause_and_start(served):
     _srv, client, _ = served
     assert client.pause() == "paused"
     c = client.status()["cycle"]
+    # the state is still published while paused, and its frames say so
+    assert wait_until(lambda: client.robot_state().run_state == "paused", 5.0)
+    frame = client.robot_state()
+    assert frame.cycle == c
     time.sleep(0.1)
     assert client.status()["cycle"] == c
     assert client.start() == "running"
     assert wait_until(lambda: client.status()["cycle"] > c, 2.0)
+    assert wait_until(lambda: client.robot_state().run_state == "running", 5.0)
+
+
+def test_the_last_state_frame_says_the_run_has_stopped():
+    ep = endpoint()
+    srv = integrated_server(ep).start()
+    try:
+        with ControllerClient(connect=ep, timeout=10.0, request_timeout=10.0) as client:
+            assert client.robot_state(timeout=10.0).run_state == "running"
+            assert client.request("stop") == "stopping"
+            assert wait_until(lambda: client.robot_state().run_state == "stopped", 10.0)
+    finally:
+        srv.close()
 
 
 def test_help_lists_every_request(served):

@@ -604,6 +604,8 @@ ORIENTATION = DesiredField("orientation", (4,), "-",
 LINEAR_RATE = DesiredField("velocity", (3,), "m/s", "world frame")
 LINEAR_ACC = DesiredField("acceleration", (3,), "m/s^2", "world frame")
 TWIST = DesiredField("velocity", (6,), "m/s, rad/s",
-                     "world-aligned [linear; angular] (3 values: the part of the task)")
+                     "world-aligned [linear; angular], all six (a task on some axes uses "
+                     "its rows' part)")
 SPATIAL_ACC = DesiredField("acceleration", (6,), "m/s^2, rad/s^2",
-                           "world-aligned [linear; angular] (3 values: the part of the task)")
+                           "world-aligned [linear; angular], all six (a task on some axes "
+                           "uses its rows' part)")
