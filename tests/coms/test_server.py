@@ -472,3 +472,43 @@ def test_every_staged_change_has_a_plan():
         assert set(srv._plans) == STAGED_MUTATIONS <= CYCLE_MUTATIONS
     finally:
         srv.close()
+
+
+def test_the_task_set_example_of_the_protocol_document_adds_and_removes(served):
+    import re
+
+    from .helpers import ROOT
+
+    _, client, _ = served
+    (xml,) = re.findall(r"```xml\n(.*?)```", (ROOT / "docs" / "protocol.md").read_text(),
+                        flags=re.S)
+    assert client.add_tasks(xml) == ["l_forearm_hold"]
+    try:
+        state = client.task("l_forearm_hold").get_state()
+        assert state["form"] == "position" and len(state["error"]) == 3
+    finally:
+        assert client.remove_tasks("l_forearm_hold") == ["l_forearm_hold"]
+
+
+def test_the_minimal_raw_client_of_the_protocol_document_runs(served, capsys):
+    import re
+
+    from .helpers import ROOT
+
+    _srv, client, ep = served
+    text = (ROOT / "docs" / "protocol.md").read_text()
+    (code,) = [b for b in re.findall(r"```python\n(.*?)```", text, flags=re.S)
+               if "zenoh.open" in b]
+    assert "tcp/127.0.0.1:7447" in code
+    hand = client.task("r_hand")
+    p0 = hand.get_state()["desired"]
+    namespace: dict[str, object] = {}
+    try:
+        exec(compile(code.replace("tcp/127.0.0.1:7447", ep), "protocol.md", "exec"), namespace)
+        assert "r_hand" in capsys.readouterr().out  # list_tasks printed
+        current = namespace["p"]
+        assert wait_until(lambda: abs(hand.get_state()["desired"][2] - current[2] - 0.03)
+                          < 1e-9, 5.0)
+    finally:
+        namespace["s"].close()
+        hand.set_desired(p0)
