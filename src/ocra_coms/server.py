@@ -499,7 +499,6 @@ class ControllerServer:
                 return True
             if op not in STAGED_MUTATIONS:
                 return False
-            self._view_stale = True  # the reads after it wait for the gap
             self._reply(query, self._answer(task, op, args, rid, self._stage))
             return True
         if not self._view_stale and self._viewable(view, task, op):
@@ -513,6 +512,7 @@ class ControllerServer:
         for right after it (:data:`STAGED_MUTATIONS`); its result is the reply's."""
         apply, result = self._plans[op](task, args)
         self._staged.append((task, op, apply))
+        self._view_stale = True  # the reads answered after its reply wait for the gap
         return result
 
     def _apply_staged(self) -> None:
