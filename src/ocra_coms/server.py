@@ -365,6 +365,7 @@ class ControllerServer:
         self._robot_pub = s.declare_publisher(k.robot_state, express=True,
                                               congestion_control=zenoh.CongestionControl.DROP)
         self._events_pub = s.declare_publisher(k.events)
+        self._warm_up()
         self._threads = [
             threading.Thread(target=self._loop, name="ocra-control", daemon=True),
             threading.Thread(target=self._publish_loop, name="ocra-publish", daemon=True),
@@ -372,6 +373,23 @@ class ControllerServer:
         for t in self._threads:
             t.start()
         return self
+
+    def _warm_up(self) -> None:
+        """One computation at the robot's state before the loop starts, its result dropped.
+
+        The first computation of a process loads the compiled kernels and lays the problem
+        out (measured on iCub: 38 ms with numba's cache warm, over 100 ms just after an
+        install): in the loop it would be the first cycle and an overrun. The warm-up
+        leaves what it learnt (the solver's warm start at this very state) and nothing
+        else; it is skipped while a transition runs, which it would advance by a period.
+        """
+        ctrl = self.controller
+        if getattr(ctrl, "in_transition", lambda: False)():
+            return
+        q, v = self.robot.state()
+        self.model.update(q, v)
+        with contextlib.suppress(Exception):  # a controller that raises does so in the loop
+            ctrl.compute()
 
     def __enter__(self) -> ControllerServer:
         return self.start()

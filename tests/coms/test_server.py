@@ -512,3 +512,28 @@ def test_the_minimal_raw_client_of_the_protocol_document_runs(served, capsys):
     finally:
         namespace["s"].close()
         hand.set_desired(p0)
+
+
+@pytest.mark.parametrize("ramping", [False, True])
+def test_the_server_computes_once_before_its_first_cycle(ramping):
+    # the first computation of a process loads the compiled kernels: the server does it
+    # before its loop (not as the loop's first cycle), unless a transition runs, which an
+    # extra computation would advance by a period
+    srv = integrated_server(endpoint(), controller="hocra")  # its transitions: in compute
+    ctrl = srv.controller
+    if ramping:
+        ctrl.set_weight("r_hand", 50.0, duration=5.0)
+    seen: list[int] = []
+    compute = ctrl.compute
+
+    def counted(*a, **k):
+        seen.append(srv.stats.cycles)
+        return compute(*a, **k)
+
+    ctrl.compute = counted
+    try:
+        srv.start()
+        assert wait_until(lambda: srv.stats.cycles >= 3, 30.0)
+    finally:
+        srv.close()
+    assert seen[:3] == ([1, 2, 3] if ramping else [0, 1, 2])
