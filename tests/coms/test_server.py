@@ -410,12 +410,10 @@ def test_a_settings_change_taken_during_the_computation_is_answered_there_applie
     srv = integrated_server(ep, rate=20.0)  # 50 ms periods: the points have time to spare
     task = srv.controller.tasks["r_hand"]
     armed, ready, sent, replied = (threading.Event() for _ in range(4))
-    calls: list[int] = []
     during: dict[str, object] = {}
 
     def hook():  # the controller's own hook: the server calls it after serving its point
         k = srv.stats.cycles
-        calls.append(k)
         if not armed.is_set() or ("cycle" in during and during["cycle"] != k):
             return
         if "cycle" not in during:  # the first point of the armed cycle: let the request come
@@ -455,7 +453,7 @@ def test_a_settings_change_taken_during_the_computation_is_answered_there_applie
             assert out["reply"]["applied_at_cycle"] == k + 1
             assert wait_until(lambda: srv.stats.cycles > k + 1, 10.0)
             np.testing.assert_allclose(task.desired_position, target, rtol=0, atol=1e-12)
-            # a bad change taken there changes nothing either
+            # and a bad change is refused whole
             with pytest.raises(RemoteError, match=r"ShapeError|expected 3"):
                 hand.set_desired([0.0, 0.0])
             np.testing.assert_allclose(task.desired_position, target, rtol=0, atol=1e-12)
