@@ -34,7 +34,7 @@ from ocra_utils import InvalidValueError, ProtocolError, as_scalar
 
 from . import wire
 from .errors import RemoteError, ServerUnavailableError
-from .session import client_config, open_session
+from .session import client_config, close_before_exit, open_session
 
 __all__ = ["ControllerClient", "TaskConnection"]
 
@@ -96,6 +96,7 @@ class ControllerClient:
             try:
                 if self.session is None:  # retried: the server may still be starting
                     self.session = open_session(self._conf)
+                    close_before_exit(self)  # a script that forgets close() still exits
                 if not self._objects:
                     s = self.session
                     self._objects = [

@@ -73,7 +73,7 @@ from ocra_utils import (
 )
 
 from . import wire
-from .session import open_session, server_config
+from .session import close_before_exit, open_session, server_config
 from .tasktypes import (
     FORMS,
     apply_desired,
@@ -167,16 +167,18 @@ class _View:
     """What a read during a cycle sees: the server at the end of the last completed cycle
     (and of the requests executed after it). Built by the control thread, never changed."""
 
-    __slots__ = ("cycle", "params", "ref_errors", "run_state", "stats", "streams", "tasks",
-                 "time")
+    __slots__ = ("cycle", "last_fallback", "params", "ref_errors", "run_state", "stats",
+                 "streams", "tasks", "time")
 
     def __init__(self, cycle: int, time: float, run_state: str, stats: ServerStats,
                  streams: dict[str, dict[str, Any]], ref_errors: dict[str, str],
                  tasks: dict[str, dict[str, Any]],
-                 params: dict[str, dict[str, Any]] | None = None) -> None:
+                 params: dict[str, dict[str, Any]] | None = None,
+                 last_fallback: dict[str, Any] | None = None) -> None:
         self.cycle, self.time, self.run_state, self.stats = cycle, time, run_state, stats
         self.streams, self.ref_errors, self.tasks = streams, ref_errors, tasks
         self.params = params or {}
+        self.last_fallback = last_fallback
 
 
 class _Stream:
@@ -300,6 +302,8 @@ class ControllerServer:
         self._view_stale = True
         self._in_force = 1  # the first cycle whose computation sees a change made now
         self._cycle_start = 0.0  # perf_counter() at the start of the cycle under way
+        #: the last cycle that fell back: {cycle, time, message} (None: none yet)
+        self._last_fallback: dict[str, Any] | None = None
         self._user_hook: Callable[[], None] | None = None  # the controller's own
         self._latest: dict[str, tuple[wire.Reference, int]] = {}
         self._ref_errors: dict[str, str] = {}
@@ -339,6 +343,7 @@ class ControllerServer:
         """Open zenoh (if needed), declare the keys and start the threads."""
         if self.session is None:
             self.session = open_session(self._session_conf)
+        close_before_exit(self)  # a script that forgets close() still exits
         # the GIL passes between the loop and zenoh's threads at this pace at most: the
         # default 5 ms would let a request wait for several cycles
         sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL))
@@ -588,7 +593,7 @@ class ControllerServer:
                        "lost": st.lost} for n, st in self._streams.items()}
         errors = dict(list(self._ref_errors.items())[-5:]) if self._ref_errors else {}
         return _View(k, self.robot.time, self.run_state, dataclasses.replace(self.stats),
-                     streams, errors, tasks, params)
+                     streams, errors, tasks, params, self._last_fallback)
 
     def _publish_view(self) -> None:
         self._view = self._make_view()
@@ -800,6 +805,8 @@ class ControllerServer:
         tau = result.tau
         if not (result.ok and np.all(np.isfinite(tau))):
             st.fallbacks += 1
+            self._last_fallback = {"cycle": k, "time": self.robot.time,
+                                   "message": str(result.message or "")[:500]}
         if self._has_acc:
             self.robot.set_acceleration(result.dv)
         self.robot.step(tau)
@@ -874,18 +881,22 @@ class ControllerServer:
             return
         now = self.robot.time
         for name, s in list(self._streams.items()):
-            why = None
-            if s.client is not None and s.client in gone:
+            client_gone = s.client is not None and s.client in gone
+            if s.lost:  # its ttl ran out before: on_lost was applied then
+                if client_gone:
+                    del self._streams[name]  # and now its client is gone: the claim goes
+                continue
+            if client_gone:
                 why = f"client {s.client!r} is gone"
-            elif s.ttl is not None and not s.lost and now - s.last > s.ttl:
+            elif s.ttl is not None and now - s.last > s.ttl:
                 why = f"no reference for {s.ttl:g} s"
-            if why is None or s.lost:
+            else:
                 continue
             s.lost = True
             self.stats.leases_expired += 1
             self._lost(name, s.on_lost)
             self.event("stream_lost", task=name, reason=why, action=s.on_lost)
-            if s.client is not None and s.client in gone:
+            if client_gone:
                 del self._streams[name]
 
     def _lost(self, name: str, action: str) -> None:
@@ -1116,7 +1127,8 @@ class ControllerServer:
             "run_state": view.run_state,
             "leases_expired": st.leases_expired, "compute_errors": st.compute_errors,
             "publish_skipped": st.publish_skipped,
-            "max_tau_ratio": st.max_tau_ratio, "clients": alive,
+            "max_tau_ratio": st.max_tau_ratio, "last_fallback": view.last_fallback,
+            "clients": alive,
             "streams": view.streams,
             "controller": type(self.controller).__name__,
         }

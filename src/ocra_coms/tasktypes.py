@@ -23,6 +23,7 @@ import pinocchio as pin
 
 from ocra_control import Task
 from ocra_control.tasks.description import (
+    MAX_DESIRED,
     description_of,
     task_type,
     task_type_names,
@@ -36,8 +37,9 @@ __all__ = [
     "FORMS", "TASK_FORMS", "Form", "apply_desired", "form_of", "read_task", "task_type_info",
 ]
 
-#: Largest magnitude accepted in a desired state (guards overflow in the servo).
-MAX_ABS = 1e6
+#: Largest magnitude accepted in a desired state (guards overflow in the servo): the task
+#: sets' bound, one for both
+MAX_ABS = MAX_DESIRED
 
 
 @dataclass(frozen=True)

@@ -145,18 +145,23 @@ class Keys:
 
 
 # ------------------------------------------------------------------------ JSON requests
-def _finite_json(value: Any) -> Any:
-    """Replace non-finite floats by None so the JSON stays standard."""
+def _finite_json(value: Any, strict: bool = False) -> Any:
+    """``value`` with numpy arrays and scalars made plain, and its non-finite floats
+    replaced by None so the JSON stays standard (``strict``: refused, ``ValueError``)."""
     if isinstance(value, float):
-        return value if math.isfinite(value) else None
+        if math.isfinite(value):
+            return value
+        if strict:
+            raise ValueError(f"{value} is not a finite number (JSON has no NaN or infinity)")
+        return None
     if isinstance(value, dict):
-        return {k: _finite_json(v) for k, v in value.items()}
+        return {k: _finite_json(v, strict) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_finite_json(v) for v in value]
+        return [_finite_json(v, strict) for v in value]
     if isinstance(value, np.ndarray):
-        return _finite_json(value.tolist())
+        return _finite_json(value.tolist(), strict)
     if isinstance(value, np.generic):
-        return _finite_json(value.item())
+        return _finite_json(value.item(), strict)
     return value
 
 
@@ -171,17 +176,20 @@ _DECODER = json.JSONDecoder(parse_constant=_reject_constant)
 _PLAIN_DECODER = json.JSONDecoder()
 
 
-def _json(msg: dict[str, Any]) -> bytes:
+def _json(msg: dict[str, Any], strict: bool = False) -> bytes:
     """``msg`` as compact standard JSON: as it is when it already is plain JSON (the common
-    case, one pass), else after :func:`_finite_json` (numpy values, NaN and inf as null)."""
+    case, one pass), else after :func:`_finite_json` (numpy values made plain; NaN and inf
+    as null, or with ``strict`` a ``ValueError``)."""
     try:
         return _ENCODER.encode(msg).encode()
     except (TypeError, ValueError):
-        return _ENCODER.encode(_finite_json(msg)).encode()
+        return _ENCODER.encode(_finite_json(msg, strict)).encode()
 
 
 def encode_request(op: str, args: dict[str, Any] | None = None, *, rid: int | None = None) -> bytes:
-    """``{"v": 1, "op": op, "args": {...}, "id": rid}`` as UTF-8 JSON."""
+    """``{"v": 1, "op": op, "args": {...}, "id": rid}`` as UTF-8 JSON (numpy values made
+    plain; a NaN or an infinity is refused, not sent as ``null``: the server would read that
+    as the argument's default)."""
     if not isinstance(op, str) or not op:
         raise ProtocolError(f"op: expected a request name (a string), got {op!r:.80}")
     if args is not None and not isinstance(args, dict):
@@ -190,8 +198,8 @@ def encode_request(op: str, args: dict[str, Any] | None = None, *, rid: int | No
     if rid is not None:
         msg["id"] = rid
     try:
-        return _json(msg)
-    except (TypeError, ValueError, RecursionError) as exc:  # bytes, objects, surrogates...
+        return _json(msg, strict=True)
+    except (TypeError, ValueError, RecursionError) as exc:  # bytes, objects, NaN...
         raise ProtocolError(f"request {op!r}: its arguments are not JSON ({exc}); expected "
                             "numbers, strings, booleans, None, lists and dicts") from None
 

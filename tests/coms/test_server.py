@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from ocra_coms import ControllerClient, RemoteError, ServerUnavailableError, wire
+from ocra_utils import ProtocolError
 
 from .helpers import endpoint, integrated_server, wait_until
 
@@ -272,7 +273,7 @@ def test_levels_and_priorities_on_the_hybrid_controller():
             alpha = hand.set_priority("l_hand", 0.5, duration=0.1)
             assert 0.0 <= alpha <= 1.0
             assert wait_until(lambda: abs(hand.get_priority("l_hand") - 0.5) < 1e-9, 5.0)
-            with pytest.raises(RemoteError, match="alpha"):
+            with pytest.raises(ProtocolError, match="not a finite number"):  # never sent
                 hand.set_priority("l_hand", float("inf"))
             assert client.status()["fallbacks"] == 0
     finally:
@@ -535,3 +536,63 @@ def test_the_server_computes_once_before_its_first_cycle(ramping):
     finally:
         srv.close()
     assert seen[:3] == ([1, 2, 3] if ramping else [0, 1, 2])
+
+
+def test_a_claim_lost_by_its_ttl_goes_when_its_client_goes(served):
+    srv, client, ep = served
+    other = ControllerClient(connect=ep, timeout=10.0, request_timeout=10.0).connect()
+    mine = other.task("l_hand")
+    mine.open_stream(ttl=0.05, on_lost="hold")
+    mine.stream(client.task("l_hand").get_state()["desired"])
+    assert wait_until(lambda: client.status()["streams"].get("l_hand", {}).get("lost"), 5.0)
+    n = srv.stats.leases_expired
+    other.close()  # its token disappears: the lost claim is dropped, on_lost not run twice
+    assert wait_until(lambda: "l_hand" not in client.status()["streams"], 5.0)
+    assert srv.stats.leases_expired == n
+
+
+def test_a_script_that_never_closes_its_server_and_client_still_exits():
+    # zenoh's callback threads end only with their session, and the interpreter joins
+    # them before atexit hooks run: both close themselves before that join
+    import subprocess
+    import sys
+
+    from .helpers import ROOT
+
+    script = f"""
+import sys
+sys.path[:0] = [{str(ROOT)!r}, {str(ROOT / "src")!r}]
+from tests.coms.helpers import endpoint, integrated_server, wait_until
+from ocra_coms import ControllerClient
+ep = endpoint()
+srv = integrated_server(ep).start()
+client = ControllerClient(connect=ep, timeout=30.0, request_timeout=10.0).connect()
+assert client.status()["state"] == "running"
+print("done", flush=True)
+"""
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0 and "done" in out.stdout, out.stderr[-2000:]
+
+
+def test_status_says_why_the_last_fallback_happened():
+    ep = endpoint()
+    srv = integrated_server(ep)
+    compute = srv.controller.compute
+    state = {"n": 0}
+
+    def once_broken(*a, **k):
+        state["n"] += 1
+        if state["n"] == 30:
+            raise RuntimeError("a test's broken cycle")
+        return compute(*a, **k)
+
+    srv.controller.compute = once_broken
+    srv.start()
+    try:
+        with ControllerClient(connect=ep, timeout=10.0, request_timeout=10.0) as client:
+            assert wait_until(lambda: client.status()["fallbacks"] == 1, 10.0)
+            last = client.status()["last_fallback"]
+            assert "a test's broken cycle" in last["message"] and last["cycle"] >= 29
+    finally:
+        srv.close()

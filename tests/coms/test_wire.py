@@ -125,10 +125,20 @@ def test_random_bytes_only_ever_raise_protocol_errors(raw):
         wire.decode_reference(b"OR\x01\x01\x00\x00\x00\x00" + raw)
 
 
-@pytest.mark.parametrize("args", [{"value": b"\x00"}, {"value": object()}, {"v": {1j}}])
+@pytest.mark.parametrize("args", [{"value": b"\x00"}, {"value": object()}, {"v": {1j}},
+                                  {"duration": float("inf")}, {"value": [1.0, float("nan")]},
+                                  {"value": np.array([1.0, np.inf])}, {"alpha": np.float32("nan")}])
 def test_a_request_whose_arguments_are_not_json_is_a_protocol_error(args):
+    # a NaN or an infinity is refused too: sent as null, the server would take the
+    # argument's default (a duration of 0 for an infinite one)
     with pytest.raises(ProtocolError, match="not JSON"):
         wire.encode_request("set_desired", args)
+
+
+def test_numpy_values_in_a_request_are_sent_plain():
+    payload = wire.encode_request("set_weight", {"value": np.array([1.0, 2.0]),
+                                                 "duration": np.float64(0.5), "n": np.int64(3)})
+    assert wire.decode_request(payload)[1] == {"value": [1.0, 2.0], "duration": 0.5, "n": 3}
 
 
 @pytest.mark.parametrize("call", [

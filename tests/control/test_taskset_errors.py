@@ -118,6 +118,21 @@ CASES = {
     <params kp="INF"/> @@
   </task>
 </taskset>""", ["kp=\"INF\"", "not finite"]),
+    "absurd desired position": ("""
+<taskset>
+  <task name="hand" type="cartesian">
+    <segment>r_hand</segment>
+    <desired x="1e7" y="0" z="0"/> @@
+  </task>
+</taskset>""", ["desired_position", "1e+07", "at most 1e+06"]),
+    "absurd desired posture": ("""
+<taskset>
+  <task name="posture" type="fullposture">
+    <joints>
+      <joint name="torso_pitch" des="1e300"/> @@
+    </joints>
+  </task>
+</taskset>""", ["des=\"1e300\"", "at most 1e+06"]),
     "OCRA's unset level": ("""
 <taskset>
   <task name="com" type="com">

@@ -47,6 +47,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "COMMON_PARAMS",
+    "MAX_DESIRED",
     "SERVO_PARAMS",
     "SPEC_COMMON_FIELDS",
     "AxesFields",
@@ -71,6 +72,12 @@ __all__ = [
     "task_types",
     "unregister_task_type",
 ]
+
+#: The largest magnitude of a desired value a task set or a client may give (m, rad, N, Nm,
+#: and their rates): far beyond any robot's reach, and small enough that no servo term
+#: built from it overflows. Task sets (``<desired>``, per-joint ``des``) and the server's
+#: requests and reference frames refuse anything larger.
+MAX_DESIRED = 1e6
 
 #: ``<params>`` attributes every task type takes, with their XSD types.
 COMMON_PARAMS: Mapping[str, str] = MappingProxyType({

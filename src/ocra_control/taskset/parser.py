@@ -37,6 +37,7 @@ from ocra_utils.xml import Problems, TypedValues, XmlSchema, expected_phrase, re
 from ..contacts.base import hard_contact_clashes
 from ..model import RobotModel
 from ..tasks.description import (
+    MAX_DESIRED,
     TaskType,
     aliases,
     matrix_wxyz,
@@ -572,6 +573,12 @@ class TaskReader:
                 continue
             i = index[name]
             des = self.number(el, "des")
+            si = des if des is None or not angles else self.joint_value(model_index[i], des)
+            if si is not None and not -MAX_DESIRED <= si <= MAX_DESIRED:
+                self.error(el, f"des=\"{el.get('des')}\" of <{el.tag}> is beyond the largest "
+                           f"magnitude a desired value may have; expected at most "
+                           f"{MAX_DESIRED:g} (rad, m)")
+                des = None
             if des is not None:
                 if desired is None:
                     desired = [None] * n
@@ -592,6 +599,7 @@ class TaskReader:
         self.read_params()
         self.read_priorities()
         self.desc.read(self)
+        self.check_desired()
         if not self.ok:
             return None
         try:
@@ -600,6 +608,21 @@ class TaskReader:
         except Exception as exc:  # a spec that the dataclass refuses (should not happen)
             self.error(None, f"{self.what}: {exc}; expected a valid task")
             return None
+
+    def check_desired(self) -> None:
+        """Every desired value the type read (its ``desired_*`` fields, in SI units) within
+        :data:`MAX_DESIRED`: the file's finite numbers can still be absurd (``x="1e300"``)."""
+        for key, value in self.fields.items():
+            if not key.startswith("desired_") or value is None:
+                continue
+            numbers = value if isinstance(value, (tuple, list)) else (value,)
+            bad = [v for v in numbers if isinstance(v, (int, float)) and not isinstance(v, bool)
+                   and not -MAX_DESIRED <= v <= MAX_DESIRED]
+            if bad:
+                where = self.children.get("desired", [None])[0]
+                self.error(where, f"{key} of {self.what}: {bad[0]:g} is beyond the largest "
+                           f"magnitude a desired value may have; expected at most "
+                           f"{MAX_DESIRED:g} (m, rad, N, Nm)")
 
     def frame_task(self, *, position: bool, rotation: bool, rows: int | None) -> None:
         self.read_segment()
