@@ -106,10 +106,11 @@ def close_before_exit(owner: Any) -> None:
 
     zenoh runs each callback subscriber on a thread of its own that ends only when its
     session closes, and the interpreter waits for those threads before it runs ``atexit``
-    hooks: a script that ended without closing its client (or server) hung there for
-    ever (measured: 3 of 3 such scripts). ``threading._register_atexit`` (CPython 3.9+,
-    the hook ``concurrent.futures`` uses) runs before that wait; ``atexit`` is the
-    fallback. Only a weak reference is kept: an owner collected before exit is skipped.
+    hooks: a script that ended without closing its client hung there for ever (measured:
+    3 of 3 such scripts; the server has such a subscriber too).
+    ``threading._register_atexit`` (CPython 3.9+, the hook ``concurrent.futures`` uses)
+    runs before that wait; ``atexit`` is the fallback. Only a weak reference is kept: an
+    owner collected before exit is skipped.
     """
     ref = weakref.ref(owner)
 
