@@ -516,3 +516,20 @@ def test_a_failing_load_adds_nothing(icub):
     with pytest.raises(TaskSetError, match="already exists in the controller"):
         add_taskset(ctrl, good + '<task name="p" type="fullposture"/>\n')
     assert ctrl.task_names == ["com"]
+
+
+def test_a_task_misplaced_inside_a_task_is_a_task_set_error(icub):
+    # found by test_taskset_property: a <task> in a task's <joints> was taken for a task
+    # of its own, so its parent was read from values the schema had not converted
+    # (LookupError); the whole enclosing task is skipped, the error is the schema's
+    text = """<taskset>
+  <task name="arm_torque" type="torque">
+    <joints>
+      <task name="l_elbow" des="0.5"/>
+      <joint name="l_shoulder_pitch" des="-0.2"/>
+    </joints>
+  </task>
+</taskset>"""
+    with pytest.raises(TaskSetError) as info:
+        load_taskset(text, icub)
+    assert any("<task> is not allowed here inside <joints>" in p for p in info.value.problems)

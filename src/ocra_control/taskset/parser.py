@@ -773,10 +773,18 @@ def _read_limits(ctx: _Context, el: etree._Element) -> LimitsSpec | None:
 
 # ====================================================================== the file
 def _task_of(element: etree._Element) -> etree._Element | None:
+    """The top-level element (a ``<task>``, the ``<limits>``) that holds ``element``, or
+    None for the root: the top level, not the nearest ``<task>``, since a misplaced
+    ``<task>`` inside a task (in its ``<joints>``, say) must make the whole task skipped."""
     node = element
-    while node is not None and node.tag not in ("task", "limits"):
-        node = node.getparent()
-    return node
+    while node is not None:
+        parent = node.getparent()
+        if parent is None:
+            return None
+        if parent.getparent() is None:
+            return node
+        node = parent
+    return None
 
 
 def load_taskset(source: str | bytes | Path, model: RobotModel) -> TaskSet:
