@@ -37,10 +37,6 @@ __all__ = [
     "FORMS", "TASK_FORMS", "Form", "apply_desired", "form_of", "read_task", "task_type_info",
 ]
 
-#: Largest magnitude accepted in a desired state (guards overflow in the servo): the task
-#: sets' bound, one for both
-MAX_ABS = MAX_DESIRED
-
 
 @dataclass(frozen=True)
 class Form:
@@ -143,8 +139,8 @@ def _vec(value: Any, size: int, what: str) -> np.ndarray:
         arr = arr.reshape(1)
     if arr.shape != (size,):
         raise ShapeError(f"{what}: expected {size} numbers, got shape {arr.shape}")
-    if not np.abs(arr).max(initial=0.0) <= MAX_ABS:  # NaN fails it, and so does inf
-        raise InvalidValueError(f"{what}: expected finite numbers of magnitude <= {MAX_ABS:g}")
+    if not np.abs(arr).max(initial=0.0) <= MAX_DESIRED:  # NaN fails it, and so does inf
+        raise InvalidValueError(f"{what}: expected finite numbers of magnitude <= {MAX_DESIRED:g}")
     return arr
 
 
@@ -207,8 +203,8 @@ def check_reference(task: Task, ref: Reference) -> tuple[np.ndarray, np.ndarray 
             raise ShapeError(f"task {task.name!r}: {what} of {part.size} values; "
                              f"expected {n_rate}")
     for part in (ref.position, ref.velocity, ref.acceleration):  # one by one, as decoded
-        if part is not None and not all(-MAX_ABS <= x <= MAX_ABS for x in part.tolist()):
-            raise InvalidValueError(f"task {task.name!r}: values of magnitude > {MAX_ABS:g}")
+        if part is not None and not all(-MAX_DESIRED <= x <= MAX_DESIRED for x in part.tolist()):
+            raise InvalidValueError(f"task {task.name!r}: values of magnitude > {MAX_DESIRED:g}")
     return _checked(task, form, ref.position), ref.velocity, ref.acceleration
 
 

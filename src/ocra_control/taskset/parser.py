@@ -574,10 +574,8 @@ class TaskReader:
             i = index[name]
             des = self.number(el, "des")
             si = des if des is None or not angles else self.joint_value(model_index[i], des)
-            if si is not None and not -MAX_DESIRED <= si <= MAX_DESIRED:
-                self.error(el, f"des=\"{el.get('des')}\" of <{el.tag}> is beyond the largest "
-                           f"magnitude a desired value may have; expected at most "
-                           f"{MAX_DESIRED:g} (rad, m)")
+            if si is not None and _beyond_desired(si):
+                self.desired_too_large(el, f"des=\"{el.get('des')}\" of <{el.tag}>", "rad, m")
                 des = None
             if des is not None:
                 if desired is None:
@@ -617,12 +615,14 @@ class TaskReader:
                 continue
             numbers = value if isinstance(value, (tuple, list)) else (value,)
             bad = [v for v in numbers if isinstance(v, (int, float)) and not isinstance(v, bool)
-                   and not -MAX_DESIRED <= v <= MAX_DESIRED]
+                   and _beyond_desired(v)]
             if bad:
-                where = self.children.get("desired", [None])[0]
-                self.error(where, f"{key} of {self.what}: {bad[0]:g} is beyond the largest "
-                           f"magnitude a desired value may have; expected at most "
-                           f"{MAX_DESIRED:g} (m, rad, N, Nm)")
+                self.desired_too_large(self.children.get("desired", [None])[0],
+                                       f"{key} of {self.what}: {bad[0]:g}", "m, rad, N, Nm")
+
+    def desired_too_large(self, element: etree._Element | None, what: str, units: str) -> None:
+        self.error(element, f"{what} is beyond the largest magnitude a desired value may "
+                   f"have; expected at most {MAX_DESIRED:g} ({units})")
 
     def frame_task(self, *, position: bool, rotation: bool, rows: int | None) -> None:
         self.read_segment()
@@ -772,6 +772,11 @@ def _read_limits(ctx: _Context, el: etree._Element) -> LimitsSpec | None:
 
 
 # ====================================================================== the file
+def _beyond_desired(value: float) -> bool:
+    """Whether a desired value (SI units) is beyond :data:`MAX_DESIRED` in magnitude."""
+    return not -MAX_DESIRED <= value <= MAX_DESIRED
+
+
 def _task_of(element: etree._Element) -> etree._Element | None:
     """The top-level element (a ``<task>``, the ``<limits>``) that holds ``element``, or
     None for the root: the top level, not the nearest ``<task>``, since a misplaced
