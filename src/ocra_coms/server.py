@@ -1299,12 +1299,6 @@ class ControllerServer:
                 "desired": des.tolist(), "error": err.tolist(), "cycle": self.stats.cycles,
                 "time": self.robot.time, "ref_seq": seq, "ref_cycle": rc}
 
-    def _set_desired(self, name: str, args: dict) -> dict[str, Any]:
-        task = self._task(name)
-        pos, vel, acc = parse_desired(task, args)
-        apply_desired(task, pos, vel, acc)
-        return {"applied_at_cycle": self._in_force}
-
     def _stream_open(self, name: str, args: dict) -> dict[str, Any]:
         self._task(name)
         cid = args.get("client")
